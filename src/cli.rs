@@ -1,0 +1,60 @@
+//! The command line: one subcommand per stage. Each stage module owns its
+//! arguments (`<stage>::cmd`); this file only dispatches and sets up logging.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// yah ("You Are Here"): geolocate street-level images on a 2-D map.
+///
+/// Each subcommand is one stage of the pipeline. Most take `--pipeline
+/// pipelines/X.toml`; flags given on the command line override its values.
+#[derive(Debug, Parser)]
+#[command(name = "yah", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    /// More output (repeat for debug logs).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Only errors: no summary, no progress bars.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// The stage to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The stages.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Build the road location graph of an OSM extract (locations.parquet, edges.parquet).
+    Graph(crate::graph::cmd::GraphArgs),
+}
+
+/// Parses the command line, runs the stage, and turns errors into one line
+/// on stderr and a non-zero exit.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let verbosity = if cli.quiet { -1 } else { cli.verbose as i8 };
+    crate::progress::set_verbosity(verbosity);
+    let level = match verbosity {
+        i8::MIN..=-1 => "error",
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
+        .format_timestamp(None)
+        .init();
+    let result = match cli.command {
+        Command::Graph(a) => crate::graph::cmd::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the context chain, outermost first.
+            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("yah: error: {}", chain.join(": "));
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,29 @@
+//! yah, "You Are Here": geolocation of street-level images on a 2-D map.
+//!
+//! The crate is a staged pipeline. Data flows one way, and no module imports
+//! one that sits above it in this list (see ARCHITECTURE.md):
+//!
+//! 1. [`osm`]: `.osm.pbf` → typed map features in a local metric frame.
+//! 2. [`graph`]: features → the road location graph and its test areas.
+//! 3. [`render`]: features + locations → heading-aligned map tiles.
+//! 4. [`views`]: locations (+ features or StreetLearn panoramas) → 4-images.
+//! 5. [`shards`]: Parquet shard sets with checksummed manifests.
+//! 6. [`train`]: the two-branch image/map embedding (libtorch).
+//! 7. [`localise`] and [`eval`]: route search, metrics, plots and the report.
+//!
+//! Shared foundations: [`projection`] (the metric frame), [`store`] (atomic
+//! writes, checksums), [`pipeline`] (the TOML pipeline files), [`progress`].
+
+pub mod cli;
+pub mod eval;
+pub mod graph;
+pub mod localise;
+pub mod osm;
+pub mod pipeline;
+pub mod progress;
+pub mod projection;
+pub mod render;
+pub mod shards;
+pub mod store;
+pub mod train;
+pub mod views;

@@ -1,0 +1,1 @@
+//! Stage 5: Parquet shard sets and their manifests.
