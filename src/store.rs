@@ -41,7 +41,7 @@ impl StoreError {
 /// is untouched and the temporary file is removed.
 pub fn write_atomic<F>(path: &Path, fill: F) -> Result<(), StoreError>
 where
-    F: FnOnce(&mut dyn Write) -> io::Result<()>,
+    F: FnOnce(&mut (dyn Write + Send)) -> io::Result<()>,
 {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -116,4 +116,86 @@ mod tests {
             "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
         );
     }
+}
+
+/// Errors reading or writing Parquet, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ParquetError {
+    /// An I/O failure.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// The Parquet or Arrow layer failed (corrupt file, wrong schema).
+    #[error("{path}: {message}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong, and what to do.
+        message: String,
+    },
+}
+
+impl ParquetError {
+    /// A format error on `path`.
+    pub fn format(path: &Path, message: impl std::fmt::Display) -> Self {
+        ParquetError::Format {
+            path: path.to_path_buf(),
+            message: message.to_string(),
+        }
+    }
+}
+
+/// Writer settings shared by every Parquet file yah writes: Snappy, one row
+/// group per 64k rows, and no wall-clock metadata, so the same rows give
+/// byte-identical files.
+pub fn parquet_properties() -> parquet::file::properties::WriterProperties {
+    parquet::file::properties::WriterProperties::builder()
+        .set_compression(parquet::basic::Compression::SNAPPY)
+        .set_max_row_group_row_count(Some(65_536))
+        .set_created_by(format!("yah {}", env!("CARGO_PKG_VERSION")))
+        .build()
+}
+
+/// Writes record batches (all of one schema) to `path` atomically.
+pub fn write_parquet(
+    path: &Path,
+    schema: arrow::datatypes::SchemaRef,
+    batches: &[arrow::record_batch::RecordBatch],
+) -> Result<(), ParquetError> {
+    let mut fmt_err = None;
+    let r = write_atomic(path, |w| {
+        let res = (|| {
+            let mut writer = parquet::arrow::ArrowWriter::try_new(
+                w,
+                schema.clone(),
+                Some(parquet_properties()),
+            )?;
+            for b in batches {
+                writer.write(b)?;
+            }
+            writer.close()?;
+            Ok::<_, parquet::errors::ParquetError>(())
+        })();
+        res.map_err(|e| {
+            let m = e.to_string();
+            fmt_err = Some(m.clone());
+            io::Error::other(m)
+        })
+    });
+    match (r, fmt_err) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(m)) => Err(ParquetError::format(path, m)),
+        (Err(e), None) => Err(e.into()),
+    }
+}
+
+/// Reads every record batch of a Parquet file.
+pub fn read_parquet(path: &Path) -> Result<Vec<arrow::record_batch::RecordBatch>, ParquetError> {
+    let f = fs::File::open(path).map_err(|e| StoreError::io(path, e))?;
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .map_err(|e| ParquetError::format(path, format!("not a readable Parquet file ({e}); delete it and rerun the stage that writes it")))?
+        .build()
+        .map_err(|e| ParquetError::format(path, e))?;
+    reader
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| ParquetError::format(path, e))
 }

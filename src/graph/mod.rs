@@ -5,3 +5,8 @@ pub mod cmd;
 pub mod config;
 
 pub use config::{BsdConfig, GraphConfig};
+pub mod location;
+pub mod table;
+
+pub use location::{Bsd, Direction, Location};
+pub use table::{read_locations, write_locations};
