@@ -202,7 +202,7 @@ mod tests {
             y: -3.5,
             heading_deg: 91.5,
             road_class: RoadClass::Residential,
-            is_tunnel: id % 2 == 0,
+            is_tunnel: id.is_multiple_of(2),
             is_bridge: false,
             is_motorway: false,
             junction_ahead_m: if id == 0 { None } else { Some(12.0) },
