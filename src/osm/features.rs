@@ -114,6 +114,12 @@ impl RoadClass {
         })
     }
 
+    /// Whether the class is drivable: the default `road_classes` of the
+    /// graph stage (motorway … living_street, links included; no paths).
+    pub fn is_drivable(self) -> bool {
+        !matches!(self, RoadClass::Pedestrian | RoadClass::Path)
+    }
+
     /// Whether this is a motorway or motorway link (excluded from test routes).
     pub fn is_motorway(self) -> bool {
         matches!(self, RoadClass::Motorway | RoadClass::MotorwayLink)
@@ -262,6 +268,22 @@ pub struct IngestStats {
     pub missing_node_refs: u64,
     /// Multipolygon relations whose rings could not be closed.
     pub broken_multipolygons: u64,
+    /// Drivable roads (see [`RoadClass::is_drivable`]) among `ways_clipped`.
+    pub drivable_ways_clipped: u64,
+    /// Missing node references of those drivable roads.
+    pub drivable_missing_node_refs: u64,
+    /// Closed ways (buildings, areas) dropped because nodes were missing.
+    pub polygons_dropped: u64,
+    /// `natural=coastline` ways used for the sea.
+    pub coastline_ways: u64,
+    /// Coastline pieces that did not fit a consistent sea ring.
+    pub coastline_problems: u64,
+    /// Elements decoded, duplicates included (for throughput figures).
+    pub elements_decoded: u64,
+    /// Elements whose id was seen before (the last copy is kept).
+    pub duplicates: u64,
+    /// Bytes of the file.
+    pub bytes: u64,
 }
 
 /// Everything yah takes from one OSM extract.
