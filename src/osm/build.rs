@@ -439,6 +439,158 @@ fn sea(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::osm::decode::{WayRec, way_feat};
+    use crate::osm::tags::Tags;
+    use geo::Area as _;
+
+    fn node(id: i64, lat: f64, lon: f64) -> NodeRec {
+        NodeRec {
+            id,
+            lat: (lat * 1e7).round() as i32,
+            lon: (lon * 1e7).round() as i32,
+        }
+    }
+
+    /// A hand-made extract: a header with a 0.01° box at (10°N, 20°E), the
+    /// given nodes, and ways as (id, refs, tags).
+    fn extract(
+        nodes: Vec<NodeRec>,
+        ways: &[(i64, &[i64], &[(&str, &str)])],
+        rels: Vec<RelRec>,
+    ) -> Extract {
+        let header = Block {
+            index: 0,
+            header_bbox: Some([10.0, 20.0, 10.01, 20.01]),
+            ..Block::default()
+        };
+        let mut data = Block {
+            index: 1,
+            nodes,
+            relations: rels,
+            ..Block::default()
+        };
+        for (id, refs, tags) in ways {
+            let start = data.refs.len() as u32;
+            data.refs.extend_from_slice(refs);
+            data.ways.push(WayRec {
+                id: *id,
+                start,
+                len: refs.len() as u32,
+                feat: way_feat(&Tags::from_pairs(tags)),
+            });
+        }
+        build(vec![header, data], 0).expect("has nodes")
+    }
+
+    fn square(first_id: i64, lat: f64, lon: f64, d: f64) -> Vec<NodeRec> {
+        vec![
+            node(first_id, lat, lon),
+            node(first_id + 1, lat, lon + d),
+            node(first_id + 2, lat + d, lon + d),
+            node(first_id + 3, lat + d, lon),
+        ]
+    }
+
+    #[test]
+    fn a_way_is_cut_at_a_missing_node_not_dropped() {
+        let nodes = vec![
+            node(1, 10.001, 20.001),
+            node(2, 10.002, 20.001),
+            node(3, 10.004, 20.001),
+            node(4, 10.005, 20.001),
+        ];
+        let ex = extract(
+            nodes,
+            &[(7, &[1, 2, 99, 3, 4], &[("highway", "residential")])],
+            vec![],
+        );
+        assert_eq!(ex.roads.len(), 2);
+        assert_eq!(ex.roads[0].node_ids, vec![1, 2]);
+        assert_eq!(ex.roads[1].node_ids, vec![3, 4]);
+        assert!(
+            ex.roads
+                .iter()
+                .all(|r| r.way_id == 7 && r.line.0.len() == 2)
+        );
+        let s = &ex.stats;
+        assert_eq!((s.ways_clipped, s.missing_node_refs), (1, 1));
+        assert_eq!(
+            (s.drivable_ways_clipped, s.drivable_missing_node_refs),
+            (1, 1)
+        );
+        // 110.6 km per degree of latitude at 10°N: the second piece starts 0.003° (331.8 m) north.
+        let y = ex.roads[1].line.0[0].y - ex.roads[0].line.0[0].y;
+        assert!((y - 331.8).abs() < 0.5, "{y}");
+    }
+
+    #[test]
+    fn multipolygon_from_untagged_members_with_an_inner_ring() {
+        let mut nodes = square(10, 10.002, 20.002, 0.004);
+        nodes.extend(square(20, 10.003, 20.003, 0.001));
+        let none: &[(&str, &str)] = &[];
+        let ways: &[(i64, &[i64], &[(&str, &str)])] = &[
+            (1, &[10, 11, 12], none),
+            (2, &[10, 13, 12], none),
+            (3, &[20, 21, 22, 23, 20], none),
+        ];
+        let rel = RelRec {
+            id: 5,
+            building: Some(Default::default()),
+            area: None,
+            members: vec![(2, false), (3, true), (1, false)],
+        };
+        let ex = extract(nodes, ways, vec![rel]);
+        assert_eq!(ex.buildings.len(), 1);
+        let b = &ex.buildings[0];
+        assert!(b.is_relation && b.osm_id == 5);
+        let poly = &b.footprint.0[0];
+        assert_eq!(poly.interiors().len(), 1);
+        assert!(
+            signed_area2(
+                &poly
+                    .exterior()
+                    .0
+                    .iter()
+                    .map(|c| [c.x, c.y])
+                    .collect::<Vec<_>>()
+            ) > 0.0
+        );
+        assert!(
+            signed_area2(
+                &poly.interiors()[0]
+                    .0
+                    .iter()
+                    .map(|c| [c.x, c.y])
+                    .collect::<Vec<_>>()
+            ) < 0.0
+        );
+        // 0.004° square minus a 0.001° square: 15/16 of the outer area.
+        let outer = Polygon::new(poly.exterior().clone(), vec![]).unsigned_area();
+        assert!((poly.unsigned_area() / outer - 15.0 / 16.0).abs() < 1e-3);
+        assert_eq!(ex.stats.broken_multipolygons, 0);
+    }
+
+    #[test]
+    fn coastline_water_lies_to_the_right() {
+        // Northwards through the middle of the box, starting and ending outside it.
+        let nodes = vec![
+            node(1, 9.99, 20.005),
+            node(2, 10.005, 20.005),
+            node(3, 10.02, 20.005),
+        ];
+        let ex = extract(
+            nodes,
+            &[(1, &[1, 2, 3], &[("natural", "coastline")])],
+            vec![],
+        );
+        let sea: Vec<&Area> = ex.areas.iter().filter(|a| a.osm_id == 0).collect();
+        assert_eq!(sea.len(), 1);
+        let east = ex.frame.to_xy(10.005, 20.008);
+        let west = ex.frame.to_xy(10.005, 20.002);
+        assert!(sea[0].polygon.contains(&Point::new(east[0], east[1])));
+        assert!(!sea[0].polygon.contains(&Point::new(west[0], west[1])));
+        assert_eq!(ex.stats.coastline_ways, 1);
+    }
 
     #[test]
     fn directed_join_never_reverses() {
