@@ -443,6 +443,9 @@ mod tests {
     use crate::osm::tags::Tags;
     use geo::Area as _;
 
+    /// A hand-made way: id, refs, tags.
+    type WaySpec<'a> = (i64, &'a [i64], &'a [(&'a str, &'a str)]);
+
     fn node(id: i64, lat: f64, lon: f64) -> NodeRec {
         NodeRec {
             id,
@@ -453,11 +456,7 @@ mod tests {
 
     /// A hand-made extract: a header with a 0.01° box at (10°N, 20°E), the
     /// given nodes, and ways as (id, refs, tags).
-    fn extract(
-        nodes: Vec<NodeRec>,
-        ways: &[(i64, &[i64], &[(&str, &str)])],
-        rels: Vec<RelRec>,
-    ) -> Extract {
+    fn extract(nodes: Vec<NodeRec>, ways: &[WaySpec], rels: Vec<RelRec>) -> Extract {
         let header = Block {
             index: 0,
             header_bbox: Some([10.0, 20.0, 10.01, 20.01]),
@@ -528,7 +527,7 @@ mod tests {
         let mut nodes = square(10, 10.002, 20.002, 0.004);
         nodes.extend(square(20, 10.003, 20.003, 0.001));
         let none: &[(&str, &str)] = &[];
-        let ways: &[(i64, &[i64], &[(&str, &str)])] = &[
+        let ways: &[WaySpec] = &[
             (1, &[10, 11, 12], none),
             (2, &[10, 13, 12], none),
             (3, &[20, 21, 22, 23, 20], none),

@@ -43,7 +43,7 @@ pub enum OsmError {
     },
     /// The file ends in the middle of a blob.
     #[error(
-        "{path} is truncated: blob {blob} at byte {offset} needs {needed} bytes but the file ends at byte {len}; download or extract it again"
+        "{path} is truncated: blob {blob} spans bytes {offset}..{end} but the file ends at byte {len}; download or extract it again"
     )]
     Truncated {
         /// The path given.
@@ -52,8 +52,8 @@ pub enum OsmError {
         blob: usize,
         /// Byte offset of the blob's frame.
         offset: u64,
-        /// Bytes the frame declares, from `offset`.
-        needed: u64,
+        /// Where the frame should end.
+        end: u64,
         /// The file's length.
         len: u64,
     },

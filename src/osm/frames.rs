@@ -75,7 +75,7 @@ impl Frames {
             path: self.path.clone(),
             blob: self.index,
             offset: self.offset,
-            needed,
+            end: self.offset + needed,
             len: self.len,
         }
     }
@@ -196,14 +196,13 @@ pub fn sniff(path: &Path, head: &[u8]) -> Result<(), OsmError> {
     if head.len() >= 15 && head[4] == 0x0a && head[5] == 9 && &head[6..15] == b"OSMHeader" {
         return Ok(());
     }
-    if head.len() < 15 {
-        return Err(not_pbf("the file is too short"));
-    }
     let looks_text = head
         .iter()
         .all(|b| b.is_ascii_graphic() || b.is_ascii_whitespace());
     Err(not_pbf(if looks_text {
         "it is a text file"
+    } else if head.len() < 15 {
+        "the file is too short"
     } else {
         "it does not start with an OSMHeader blob"
     }))
