@@ -235,3 +235,28 @@ fn reading_twice_gives_identical_features() {
     assert_eq!(a.trees, b.trees);
     assert_eq!(a.stats, b.stats);
 }
+
+/// A file holding every element twice (two PBF files back to back, as
+/// `osmium cat a a` would give) yields the same features, duplicates counted.
+#[test]
+fn duplicated_elements_are_read_once() {
+    let Some(path) = osm_common::helsinki() else {
+        return;
+    };
+    let bytes = std::fs::read(&path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let twice = dir.path().join("twice.osm.pbf");
+    std::fs::write(&twice, [bytes.as_slice(), bytes.as_slice()].concat()).unwrap();
+    let (one, two) = (read_extract(&path).unwrap(), read_extract(&twice).unwrap());
+    assert_eq!(one.roads, two.roads);
+    assert_eq!(one.buildings, two.buildings);
+    assert_eq!(one.areas, two.areas);
+    assert_eq!(one.trees, two.trees);
+    let s = &one.stats;
+    assert_eq!(two.stats.duplicates, s.nodes + s.ways + s.relations);
+    assert_eq!(two.stats.elements_decoded, 2 * s.elements_decoded);
+    assert_eq!(
+        (two.stats.nodes, two.stats.ways, two.stats.relations),
+        (s.nodes, s.ways, s.relations)
+    );
+}

@@ -70,9 +70,10 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     let mut trees: Vec<NodeRec> = Vec::new();
     let mut rels: Vec<RelRec> = Vec::new();
     let mut locs: Vec<WayLoc> = Vec::new();
+    let mut rel_ids: Vec<i64> = Vec::new();
     for (bi, b) in blocks.iter_mut().enumerate() {
-        stats.elements_decoded += b.nodes.len() as u64 + b.ways.len() as u64 + b.relations_seen;
-        stats.relations += b.relations_seen;
+        stats.elements_decoded += (b.nodes.len() + b.ways.len() + b.relation_ids.len()) as u64;
+        rel_ids.append(&mut b.relation_ids);
         all_nodes.append(&mut b.nodes);
         trees.append(&mut b.trees);
         rels.append(&mut b.relations);
@@ -84,6 +85,8 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     }
     stats.duplicates += sort_dedup_last(&mut all_nodes, |n| n.id);
     stats.duplicates += sort_dedup_last(&mut locs, |w| w.id);
+    stats.duplicates += sort_dedup_last(&mut rel_ids, |&r| r);
+    stats.relations = rel_ids.len() as u64;
     sort_dedup_last(&mut rels, |r| r.id);
     sort_dedup_last(&mut trees, |t| t.id);
     if all_nodes.is_empty() {

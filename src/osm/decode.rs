@@ -80,8 +80,8 @@ pub struct Block {
     pub refs: Vec<i64>,
     /// Multipolygon relations with a building or area class.
     pub relations: Vec<RelRec>,
-    /// Relations of any kind decoded.
-    pub relations_seen: u64,
+    /// Ids of every relation, of any kind.
+    pub relation_ids: Vec<i64>,
 }
 
 /// Decodes one frame. Errors are osmpbf's message.
@@ -151,7 +151,7 @@ fn fill(pb: &PrimitiveBlock, out: &mut Block) {
             });
         }
         for r in group.relations() {
-            out.relations_seen += 1;
+            out.relation_ids.push(r.id());
             let t = keys.tags(r.raw_tags());
             if !t.is_multipolygon() {
                 continue;
