@@ -246,22 +246,16 @@ fn way_features(ways: &Ways, w: WayLoc, member: bool, store: &NodeStore) -> WayO
     if !used {
         return out;
     }
-    if let Some(r) = feat.road {
+    if let Some(r) = &feat.road {
         out.drivable = r.class.is_drivable();
         out.roads = runs
             .iter()
             .filter(|run| run.len() >= 2)
             .map(|run| Road {
                 way_id: w.id,
-                class: r.class,
-                oneway: r.oneway,
-                tunnel: r.tunnel,
-                bridge: r.bridge,
-                layer: r.layer,
-                width_m: r.width_m,
-                lanes: r.lanes,
                 node_ids: run.iter().map(|&(id, _)| id).collect(),
                 line: line(run, store),
+                ..(**r).clone()
             })
             .collect();
     }

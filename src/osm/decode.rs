@@ -5,9 +5,9 @@ use std::io::Cursor;
 
 use osmpbf::{BlobDecode, BlobReader, PrimitiveBlock, RelMemberType};
 
-use super::features::AreaClass;
+use super::features::{AreaClass, Road};
 use super::frames::Frame;
-use super::tags::{BuildingAttrs, KeyTable, RailAttrs, RoadAttrs, Tags};
+use super::tags::{BuildingAttrs, KeyTable, RailAttrs, Tags};
 
 /// A node position in 1e-7 degrees (the PBF default granularity).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,8 +25,8 @@ pub struct NodeRec {
 /// possible multipolygon member.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WayFeat {
-    /// A road line.
-    pub road: Option<RoadAttrs>,
+    /// A road line (attributes only; boxed to keep untagged ways small).
+    pub road: Option<Box<Road>>,
     /// A building footprint (when closed).
     pub building: Option<BuildingAttrs>,
     /// An area (when closed).
@@ -184,7 +184,7 @@ pub fn way_feat(t: &Tags) -> WayFeat {
         road = None;
     }
     WayFeat {
-        road,
+        road: road.map(Box::new),
         building: t.building(),
         area: if t.area_no() { None } else { area },
         railway: t.railway().map(Box::new),

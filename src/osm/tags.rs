@@ -1,7 +1,9 @@
 //! Tag lookup without allocation: each block's string table is mapped once
 //! to the few keys yah reads, and values stay borrowed byte slices.
 
-use super::features::{AreaClass, Oneway, RoadClass};
+use geo::LineString;
+
+use super::features::{AreaClass, Oneway, Road, RoadClass};
 
 /// The keys yah reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -159,10 +161,12 @@ impl<'a> Tags<'a> {
         self.get(k) == Some(v.as_bytes())
     }
 
-    /// Road attributes, when the element is a `highway=*` line yah uses.
-    pub fn road(&self) -> Option<RoadAttrs> {
+    /// The road a `highway=*` line yah uses becomes: its attributes, with
+    /// `way_id` 0 and no geometry yet (filled per piece when the way is cut).
+    pub fn road(&self) -> Option<Road> {
         let class = RoadClass::from_highway(std::str::from_utf8(self.get(Key::Highway)?).ok()?)?;
-        Some(RoadAttrs {
+        Some(Road {
+            way_id: 0,
             class,
             oneway: self.oneway(class),
             tunnel: self.yes(Key::Tunnel) || self.is(Key::Covered, "yes"),
@@ -177,6 +181,8 @@ impl<'a> Tags<'a> {
                 .and_then(parse_max_number)
                 .filter(|&l| (1.0..=20.0).contains(&l))
                 .map(|l| l as u8),
+            node_ids: Vec::new(),
+            line: LineString(Vec::new()),
         })
     }
 
@@ -311,25 +317,6 @@ impl<'a> Tags<'a> {
     pub fn area_no(&self) -> bool {
         self.is(Key::Area, "no")
     }
-}
-
-/// What a road's tags say.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RoadAttrs {
-    /// Highway class.
-    pub class: RoadClass,
-    /// Direction restriction.
-    pub oneway: Oneway,
-    /// Tunnel flag.
-    pub tunnel: bool,
-    /// Bridge flag.
-    pub bridge: bool,
-    /// Layer.
-    pub layer: i8,
-    /// Width, metres.
-    pub width_m: Option<f32>,
-    /// Lanes.
-    pub lanes: Option<u8>,
 }
 
 /// What a building's tags say.
