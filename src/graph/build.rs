@@ -47,8 +47,10 @@ pub struct GraphStats {
     pub ends: usize,
     /// Chains (runs of road between vertices).
     pub chains: usize,
-    /// Ways the ingest cut at nodes missing from the extract.
+    /// Drivable ways the ingest cut at nodes missing from the extract.
     pub ways_clipped: u64,
+    /// Ways of every kind the ingest cut at missing nodes.
+    pub ways_clipped_all: u64,
 }
 
 /// The road location graph.
@@ -131,7 +133,8 @@ impl LocationGraph {
             junctions: net.vertices.iter().filter(|v| v.junction).count(),
             ends: net.vertices.iter().filter(|v| v.ends.len() == 1).count(),
             chains: net.chains.len(),
-            ways_clipped: extract.stats.ways_clipped,
+            ways_clipped: extract.stats.drivable_ways_clipped,
+            ways_clipped_all: extract.stats.ways_clipped,
         };
         Self::assemble(
             extract.frame,

@@ -20,6 +20,7 @@ pub mod location;
 pub(crate) mod network;
 pub mod output;
 pub(crate) mod sample;
+pub mod streetlearn;
 pub mod table;
 #[cfg(test)]
 mod tests;
