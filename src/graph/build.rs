@@ -68,6 +68,18 @@ pub struct LocationGraph {
     pub areas: Vec<TestArea>,
     /// Counters.
     pub stats: GraphStats,
+    /// `(chain, metres along it)` of each OSM-sampled location; empty for
+    /// imported panoramas.
+    chain_positions: Vec<(u32, f64)>,
+}
+
+/// Where an OSM-sampled location lies on the road network.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainPosition {
+    /// The chain (a run of road between two vertices, in a stable order).
+    pub chain: u32,
+    /// Distance along the chain from its first vertex, metres.
+    pub along_m: f64,
 }
 
 impl LocationGraph {
@@ -136,7 +148,7 @@ impl LocationGraph {
             ways_clipped: extract.stats.drivable_ways_clipped,
             ways_clipped_all: extract.stats.ways_clipped,
         };
-        Self::assemble(
+        let mut g = Self::assemble(
             extract.frame,
             extract.bbox,
             locations,
@@ -144,7 +156,13 @@ impl LocationGraph {
             config,
             test_areas,
             stats,
-        )
+        )?;
+        g.chain_positions = sampling
+            .samples
+            .iter()
+            .map(|s| (s.chain, s.pos_m))
+            .collect();
+        Ok(g)
     }
 
     /// Builds the graph from locations and their successor lists (one list
@@ -201,7 +219,16 @@ impl LocationGraph {
             offsets,
             areas,
             stats,
+            chain_positions: Vec::new(),
         })
+    }
+
+    /// Where location `id` lies on the road network; `None` for imported
+    /// panoramas.
+    pub fn chain_position(&self, id: u32) -> Option<ChainPosition> {
+        self.chain_positions
+            .get(id as usize)
+            .map(|&(chain, along_m)| ChainPosition { chain, along_m })
     }
 
     /// The edges leaving state `(id, dir)`, sorted by target.

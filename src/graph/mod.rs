@@ -26,7 +26,7 @@ pub mod table;
 mod tests;
 
 pub use areas::TestArea;
-pub use build::{Edge, GraphStats, LocationGraph};
+pub use build::{ChainPosition, Edge, GraphStats, LocationGraph};
 pub use config::{BsdConfig, GraphConfig};
 pub use edges::{read_edges, write_edges};
 pub use error::GraphError;
