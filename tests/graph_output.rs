@@ -34,13 +34,19 @@ fn written(dir: &Path) -> LocationGraph {
 fn files_read_back_equal_and_rerun_byte_identically() {
     let dir = tempfile::tempdir().unwrap();
     let g = written(dir.path());
-    assert_eq!(read_locations(&dir.path().join(LOCATIONS_FILE)).unwrap(), g.locations);
+    assert_eq!(
+        read_locations(&dir.path().join(LOCATIONS_FILE)).unwrap(),
+        g.locations
+    );
     assert_eq!(read_edges(&dir.path().join(EDGES_FILE)).unwrap(), g.edges);
     let m: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join(MANIFEST_FILE)).unwrap()).unwrap();
     assert_eq!(m["counts"]["locations"], g.locations.len());
     assert_eq!(m["counts"]["edges"], g.edges.len());
-    assert_eq!(m["inputs"][0]["sha256"], yah::store::sha256_bytes(b"stand-in extract"));
+    assert_eq!(
+        m["inputs"][0]["sha256"],
+        yah::store::sha256_bytes(b"stand-in extract")
+    );
     assert_eq!(m["yah_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(m["test_areas"][0]["locations"], 6);
     let outputs = m["outputs"].as_array().unwrap();
@@ -53,11 +59,17 @@ fn files_read_back_equal_and_rerun_byte_identically() {
         .map(|f| std::fs::read(dir.path().join(f)).unwrap())
         .collect();
     written(dir.path());
-    for (f, b) in [LOCATIONS_FILE, EDGES_FILE, MANIFEST_FILE].iter().zip(&before) {
+    for (f, b) in [LOCATIONS_FILE, EDGES_FILE, MANIFEST_FILE]
+        .iter()
+        .zip(&before)
+    {
         assert_eq!(&std::fs::read(dir.path().join(f)).unwrap(), b, "{f}");
     }
     // Only the three files: no temporary files left behind.
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 4, "{names:?}");
 }
 
@@ -81,7 +93,9 @@ print(loc.num_rows, edg.num_rows, areas.count("middle"), sum(edg.column("turn").
 #[test]
 fn pyarrow_reads_the_files() {
     let Some(python) = std::env::var_os("YAH_PYTHON") else {
-        eprintln!("\n*** WARNING: YAH_PYTHON is not set: SKIPPING the pyarrow check (make test sets it) ***\n");
+        eprintln!(
+            "\n*** WARNING: YAH_PYTHON is not set: SKIPPING the pyarrow check (make test sets it) ***\n"
+        );
         return;
     };
     let dir = tempfile::tempdir().unwrap();

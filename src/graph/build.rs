@@ -182,11 +182,7 @@ impl LocationGraph {
         for (state, list) in successors.iter().enumerate() {
             offsets.push(edges.len() as u32);
             let from = (state / 2) as u32;
-            let from_direction = if state % 2 == 0 {
-                Direction::Forward
-            } else {
-                Direction::Backward
-            };
+            let from_direction = state_direction(state);
             let h0 = locations[from as usize].heading_towards(from_direction);
             for &(to, to_direction) in list {
                 let h1 = locations[to as usize].heading_towards(to_direction);
@@ -248,14 +244,18 @@ fn successor_lists(net: &Network, sampling: &Sampling) -> Vec<Vec<(u32, Directio
     (0..sampling.samples.len() as u32 * 2)
         .into_par_iter()
         .map(|s| {
-            let dir = if s % 2 == 0 {
-                Direction::Forward
-            } else {
-                Direction::Backward
-            };
-            sampling.successors(net, s / 2, dir)
+            sampling.successors(net, s / 2, state_direction(s as usize))
         })
         .collect()
+}
+
+/// The direction of state `s = 2 * id + dir`.
+pub(crate) fn state_direction(s: usize) -> Direction {
+    if s.is_multiple_of(2) {
+        Direction::Forward
+    } else {
+        Direction::Backward
+    }
 }
 
 /// Rejects settings that cannot give a sensible graph.

@@ -36,7 +36,7 @@ use rayon::prelude::*;
 use rstar::RTree;
 use rstar::primitives::{GeomWithData, Line};
 
-use super::build::{GraphStats, check_config};
+use super::build::{GraphStats, check_config, state_direction};
 use super::labels::{BuildingIndex, bsd_pair};
 use super::{Direction, GraphConfig, GraphError, Location, LocationGraph};
 use crate::osm::{Extract, RoadClass};
@@ -329,14 +329,6 @@ impl StreetLearn {
         let batch = RecordBatch::try_new(schema.clone(), columns)
             .map_err(|e| ParquetError::format(path, e))?;
         write_parquet(path, schema, &[batch])
-    }
-}
-
-fn state_direction(s: usize) -> Direction {
-    if s % 2 == 0 {
-        Direction::Forward
-    } else {
-        Direction::Backward
     }
 }
 
