@@ -59,6 +59,24 @@ fn check_spacing(g: &LocationGraph, spacing: f64) -> usize {
     checked
 }
 
+/// No successor stays put or U-turns, and every edge's successor list
+/// starts where the edge ends.
+fn check_successors(g: &LocationGraph) {
+    let edges: HashSet<_> = g
+        .edges
+        .iter()
+        .map(|e| (e.from, e.from_direction, e.to, e.to_direction))
+        .collect();
+    for e in &g.edges {
+        assert_ne!(e.from, e.to);
+        let back = (e.to, e.to_direction.reversed(), e.from, e.from_direction);
+        assert!(!edges.contains(&back), "U-turn {e:?}");
+        for e2 in g.successors(e.to, e.to_direction) {
+            assert_eq!((e2.from, e2.from_direction), (e.to, e.to_direction));
+        }
+    }
+}
+
 /// Every test area is connected through edges inside it.
 fn check_areas_connected(g: &LocationGraph) {
     for (ai, a) in g.areas.iter().enumerate() {
@@ -119,6 +137,7 @@ fn helsinki_graph() {
     assert!(n > g.locations.len() / 2, "only {n} pairs checked");
     assert_eq!(g.areas[0].locations, 800);
     check_areas_connected(&g);
+    check_successors(&g);
 }
 
 #[test]
@@ -154,4 +173,5 @@ fn manhattan_midtown_graph() {
     assert!(a.seed_distance_m < 300.0, "{}", a.seed_distance_m);
     assert!((0.5..5.0).contains(&a.km2), "{} km²", a.km2);
     check_areas_connected(&g);
+    check_successors(&g);
 }

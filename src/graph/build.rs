@@ -243,9 +243,7 @@ impl LocationGraph {
 fn successor_lists(net: &Network, sampling: &Sampling) -> Vec<Vec<(u32, Direction)>> {
     (0..sampling.samples.len() as u32 * 2)
         .into_par_iter()
-        .map(|s| {
-            sampling.successors(net, s / 2, state_direction(s as usize))
-        })
+        .map(|s| sampling.successors(net, s / 2, state_direction(s as usize)))
         .collect()
 }
 

@@ -122,6 +122,9 @@ impl Sampling {
                 self.depart(net, vertex, (s.chain as usize, !plus), 0, &mut out);
             }
         }
+        // Round a loop short enough to hold one location you arrive back
+        // where you started: that is no step on.
+        out.retain(|&(to, _)| to != id);
         out.sort_unstable();
         out.dedup();
         out
