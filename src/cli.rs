@@ -28,6 +28,8 @@ pub struct Cli {
 pub enum Command {
     /// Build the road location graph of an OSM extract (locations.parquet, edges.parquet).
     Graph(crate::graph::cmd::GraphArgs),
+    /// Localise test routes on a golden-layout folder (result_curves.csv, route_ranks.csv).
+    Localise(crate::localise::cmd::LocaliseArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -47,6 +49,7 @@ pub fn main() -> ExitCode {
         .init();
     let result = match cli.command {
         Command::Graph(a) => crate::graph::cmd::run(a),
+        Command::Localise(a) => crate::localise::cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

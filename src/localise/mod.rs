@@ -1,1 +1,73 @@
 //! Stage 7a: route localisation over a location graph and its descriptors.
+//!
+//! * [`golden`]: the golden folder layout (graph, routes, turns, descriptors).
+//! * [`search`]: the fast exact search engine; [`brute`]: its plain reference.
+//! * [`cost`]: step-cost models (the authors' descriptors, fusion, turn-only).
+//! * [`results`]: ranks, accuracy curves and their CSV files.
+//! * [`simulate`]: seeded test routes for yah's own datasets.
+
+pub mod brute;
+pub mod cmd;
+pub mod cost;
+pub mod golden;
+pub mod npy;
+pub mod results;
+pub mod search;
+pub mod simulate;
+
+use rayon::prelude::*;
+
+use golden::{AreaGraph, Routes, TurnBits};
+use results::RouteRanks;
+use search::{CostModel, Query, SearchConfig, SearchGraph, Workspace, search_route};
+
+/// Searches every route of `routes` (in parallel) and returns their ranks.
+///
+/// `turns` must be given when `cfg.turns` is not off.
+pub fn localise_routes(
+    graph: &AreaGraph,
+    routes: &Routes,
+    turns: Option<&TurnBits>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+    method: &str,
+) -> RouteRanks {
+    let sg = SearchGraph::new(graph, routes.route_len());
+    localise_with(&sg, routes, turns, cost, cfg, method)
+}
+
+/// As [`localise_routes`], reusing a precomputed [`SearchGraph`].
+pub fn localise_with(
+    sg: &SearchGraph<'_>,
+    routes: &Routes,
+    turns: Option<&TurnBits>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+    method: &str,
+) -> RouteRanks {
+    let bar = crate::progress::bar(routes.routes.len() as u64, method);
+    let ranks = routes
+        .routes
+        .par_iter()
+        .enumerate()
+        .map_init(Workspace::default, |ws, (r, route)| {
+            let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
+            let q = Query { route, turns: bits };
+            let out = search_route(sg, cost, cfg, q, ws);
+            bar.inc(1);
+            out
+        })
+        .collect();
+    bar.finish_and_clear();
+    RouteRanks {
+        method: method.to_string(),
+        top: cfg.top,
+        ranks,
+    }
+}
+
+/// The authors' method label: `<features>[_turns<T>]_keep<P>`.
+pub fn method_label(features: &str, turns: Option<u32>, keep_pct: f64) -> String {
+    let t = turns.map_or(String::new(), |t| format!("_turns{t}"));
+    format!("{features}{t}_keep{keep_pct}")
+}

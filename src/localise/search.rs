@@ -1,0 +1,373 @@
+//! The route search: the authors' semantics (see `shared/golden/README.md`,
+//! "The localisation the results follow") on a tree of parent links.
+//!
+//! Candidates are nodes in an arena (`loc`, `parent`, `score`, `ord`);
+//! extending one never copies its path. The list of live candidates is kept
+//! in no particular order: the authors' order (a stable sort of candidates
+//! generated in (parent rank, successor order)) is recovered exactly by
+//! [`Tree::cmp`], which compares scores and, on a tie, the parents' order,
+//! recursively. So sorting is replaced by selections, which is where the
+//! speed comes from (only the top-k and, when culling bites, the cut are
+//! ever ordered).
+
+use std::cmp::Ordering;
+
+use super::golden::{AreaGraph, turn_bit};
+
+/// How the turn bits enter the search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TurnMode {
+    /// No turn information.
+    Off,
+    /// The authors' hard constraint: a candidate whose turn bit differs from
+    /// the query's is dropped.
+    Hard,
+    /// A soft constraint: a differing turn bit adds this cost.
+    Soft(f64),
+}
+
+/// Search settings (the authors': keep 100 or 50, cull above 100, top 5,
+/// success over the last 5 locations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchConfig {
+    /// Percentage of candidates kept at each culling step (`P`).
+    pub keep_pct: f64,
+    /// Culling applies while more than this many candidates remain.
+    pub cull_above: usize,
+    /// How many leading candidates are checked for success (top-k).
+    pub top: usize,
+    /// A candidate is correct when its last `min(window, m)` locations
+    /// equal the truth's.
+    pub window: usize,
+    /// Turn constraint; the threshold is [`SearchConfig::turn_threshold_deg`].
+    pub turns: TurnMode,
+    /// Turn threshold in degrees (used when `turns` is not `Off`).
+    pub turn_threshold_deg: f64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        SearchConfig {
+            keep_pct: 100.0,
+            cull_above: 100,
+            top: 5,
+            window: 5,
+            turns: TurnMode::Off,
+            turn_threshold_deg: 30.0,
+        }
+    }
+}
+
+impl SearchConfig {
+    /// How many of `n` sorted candidates culling keeps: the MATLAB formula
+    /// `floor(n/100*P)` in IEEE double, applied only above `cull_above`.
+    pub fn kept(&self, n: usize) -> usize {
+        if n > self.cull_above {
+            ((n as f64 / 100.0 * self.keep_pct).floor() as usize).min(n)
+        } else {
+            n
+        }
+    }
+}
+
+/// The query of one route: its locations and, with turns, its turn bits
+/// (`turns[s-1]` for the step `s-1 → s`).
+#[derive(Debug, Clone, Copy)]
+pub struct Query<'a> {
+    /// Ground-truth locations (the query images are theirs).
+    pub route: &'a [u32],
+    /// Turn bits of the route; may be empty when turns are off.
+    pub turns: &'a [bool],
+}
+
+/// Supplies step costs: the cost of each map location against one query step.
+pub trait CostModel: Sync {
+    /// Fills `out[v]` with the cost of matching step `step` of the query
+    /// (its location `q`) against map location `v`. Costs must be finite
+    /// and ≥ 0 for the search to stay exact.
+    fn costs(&self, step: usize, q: u32, out: &mut Vec<f64>);
+}
+
+/// Correctness of the candidates at one step: rank 1..=top of the first
+/// correct candidate, or 0.
+pub type Rank = u8;
+
+const NONE: u32 = u32::MAX;
+
+/// The candidate arena.
+#[derive(Default)]
+struct Tree {
+    loc: Vec<u32>,
+    parent: Vec<u32>,
+    score: Vec<f64>,
+    ord: Vec<u8>,
+}
+
+impl Tree {
+    fn clear(&mut self) {
+        self.loc.clear();
+        self.parent.clear();
+        self.score.clear();
+        self.ord.clear();
+    }
+
+    fn push(&mut self, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
+        self.loc.push(loc);
+        self.parent.push(parent);
+        self.score.push(score);
+        self.ord.push(ord);
+        (self.loc.len() - 1) as u32
+    }
+
+    /// The authors' order between two candidates of the same step: score,
+    /// then the parents' order, then successor order; roots by location.
+    fn cmp(&self, mut a: u32, mut b: u32) -> Ordering {
+        loop {
+            if a == b {
+                return Ordering::Equal;
+            }
+            let (ia, ib) = (a as usize, b as usize);
+            match self.score[ia].partial_cmp(&self.score[ib]) {
+                Some(Ordering::Equal) | None => {}
+                Some(o) => return o,
+            }
+            let (pa, pb) = (self.parent[ia], self.parent[ib]);
+            if pa == NONE {
+                return self.loc[ia].cmp(&self.loc[ib]);
+            }
+            if pa == pb {
+                return self.ord[ia].cmp(&self.ord[ib]);
+            }
+            a = pa;
+            b = pb;
+        }
+    }
+
+    /// Whether `loc` is on the path ending at node `n`.
+    fn on_path(&self, mut n: u32, loc: u32) -> bool {
+        while n != NONE {
+            if self.loc[n as usize] == loc {
+                return true;
+            }
+            n = self.parent[n as usize];
+        }
+        false
+    }
+
+    /// Whether the last `min(window, m)` locations of node `n` equal the
+    /// truth's `route[..m]`.
+    fn matches(&self, mut n: u32, route: &[u32], m: usize, window: usize) -> bool {
+        for &want in route[..m].iter().rev().take(window.min(m)) {
+            if self.loc[n as usize] != want {
+                return false;
+            }
+            n = self.parent[n as usize];
+        }
+        true
+    }
+}
+
+/// Per-edge facts the search needs, computed once per graph.
+pub struct SearchGraph<'g> {
+    graph: &'g AreaGraph,
+    /// For edge `v → s` (CSR position), the fewest edges of a directed path
+    /// `s ⇝ v`, capped at `u16::MAX`. A candidate with fewer edges than this
+    /// cannot contain `s`, so the revisit walk is skipped.
+    back_dist: Vec<u16>,
+    edge_start: Vec<u32>,
+}
+
+impl<'g> SearchGraph<'g> {
+    /// Precomputes back distances up to `max_len` edges (the route length).
+    pub fn new(graph: &'g AreaGraph, max_len: usize) -> Self {
+        let n = graph.len();
+        let mut edge_start = Vec::with_capacity(n + 1);
+        let mut back_dist = Vec::with_capacity(graph.edge_count());
+        let mut dist = vec![u16::MAX; n];
+        let mut frontier = Vec::new();
+        let mut next = Vec::new();
+        let mut touched = Vec::new();
+        edge_start.push(0);
+        for v in 0..n as u32 {
+            for &s in graph.successors(v) {
+                // Bounded BFS from s looking for v.
+                let mut found = u16::MAX;
+                frontier.clear();
+                frontier.push(s);
+                dist[s as usize] = 0;
+                touched.push(s);
+                let mut d = 0u16;
+                'bfs: while !frontier.is_empty() && (d as usize) < max_len {
+                    for &u in &frontier {
+                        if u == v {
+                            found = d;
+                            break 'bfs;
+                        }
+                    }
+                    next.clear();
+                    for &u in &frontier {
+                        for &w in graph.successors(u) {
+                            if dist[w as usize] == u16::MAX {
+                                dist[w as usize] = d + 1;
+                                touched.push(w);
+                                next.push(w);
+                            }
+                        }
+                    }
+                    std::mem::swap(&mut frontier, &mut next);
+                    d += 1;
+                }
+                for &t in &touched {
+                    dist[t as usize] = u16::MAX;
+                }
+                touched.clear();
+                back_dist.push(found);
+            }
+            edge_start.push(back_dist.len() as u32);
+        }
+        SearchGraph {
+            graph,
+            back_dist,
+            edge_start,
+        }
+    }
+
+    /// The graph searched.
+    pub fn graph(&self) -> &AreaGraph {
+        self.graph
+    }
+}
+
+/// Reusable per-thread buffers.
+#[derive(Default)]
+pub struct Workspace {
+    tree: Tree,
+    cur: Vec<u32>,
+    next: Vec<u32>,
+    costs: Vec<f64>,
+}
+
+/// Searches one route; returns the rank (0 or 1..=top) at each length.
+pub fn search_route(
+    sg: &SearchGraph<'_>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+    query: Query<'_>,
+    ws: &mut Workspace,
+) -> Vec<Rank> {
+    let graph = sg.graph;
+    let len = query.route.len();
+    let t_deg = cfg.turn_threshold_deg;
+    let Workspace {
+        tree,
+        cur,
+        next,
+        costs,
+    } = ws;
+    tree.clear();
+    cur.clear();
+    let mut ranks = Vec::with_capacity(len);
+    if len == 0 {
+        return ranks;
+    }
+    cost.costs(0, query.route[0], costs);
+    for v in 0..graph.len() as u32 {
+        let id = tree.push(v, NONE, costs[v as usize], 0);
+        cur.push(id);
+    }
+    let mut top: Vec<u32> = Vec::with_capacity(cfg.top);
+    for m in 1..=len {
+        cull(tree, cur, cfg.kept(cur.len()));
+        select_top(tree, cur, cfg.top, &mut top);
+        let rank = top
+            .iter()
+            .position(|&n| tree.matches(n, query.route, m, cfg.window))
+            .map_or(0, |i| (i + 1) as Rank);
+        ranks.push(rank);
+        if m == len {
+            break;
+        }
+        // Extend into step m+1, with its turn rule and cost applied at once.
+        cost.costs(m, query.route[m], costs);
+        let qbit = query.turns.get(m - 1).copied();
+        next.clear();
+        for &c in cur.iter() {
+            let ci = c as usize;
+            let v = tree.loc[ci];
+            let base = tree.score[ci];
+            let e0 = sg.edge_start[v as usize] as usize;
+            for (o, &s) in graph.successors(v).iter().enumerate() {
+                // A candidate of m locations has m-1 edges.
+                if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
+                    continue;
+                }
+                let mut inc = costs[s as usize];
+                match (cfg.turns, qbit) {
+                    (TurnMode::Hard, Some(q)) => {
+                        if turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q {
+                            continue;
+                        }
+                    }
+                    (TurnMode::Soft(p), Some(q)) => {
+                        if turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q {
+                            inc = p + inc;
+                        }
+                    }
+                    _ => {}
+                }
+                let id = tree.push(s, c, base + inc, o as u8);
+                next.push(id);
+            }
+        }
+        std::mem::swap(cur, next);
+    }
+    ranks
+}
+
+/// Keeps the `keep` best of `cur` (in any order).
+fn cull(tree: &Tree, cur: &mut Vec<u32>, keep: usize) {
+    let n = cur.len();
+    if keep >= n {
+        return;
+    }
+    if keep + 1 == n {
+        // The common "100%" case: drop only the worst.
+        let mut worst = 0;
+        for i in 1..n {
+            if tree.cmp(cur[i], cur[worst]) == Ordering::Greater {
+                worst = i;
+            }
+        }
+        cur.swap_remove(worst);
+    } else if keep == 0 {
+        cur.clear();
+    } else {
+        cur.select_nth_unstable_by(keep - 1, |&a, &b| tree.cmp(a, b));
+        cur.truncate(keep);
+    }
+}
+
+/// The `k` best of `cur`, best first, into `top`.
+fn select_top(tree: &Tree, cur: &[u32], k: usize, top: &mut Vec<u32>) {
+    top.clear();
+    if k == 0 {
+        return;
+    }
+    for &c in cur {
+        if top.len() == k {
+            let last = top[k - 1];
+            // Fast reject on score alone; ties go through the full order.
+            if tree.score[c as usize] > tree.score[last as usize]
+                || tree.cmp(c, last) == Ordering::Greater
+            {
+                continue;
+            }
+            top.pop();
+        }
+        let at = top
+            .iter()
+            .position(|&t| tree.cmp(c, t) == Ordering::Less)
+            .unwrap_or(top.len());
+        top.insert(at, c);
+    }
+}
