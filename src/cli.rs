@@ -30,6 +30,8 @@ pub enum Command {
     Graph(crate::graph::cmd::GraphArgs),
     /// Localise test routes on a golden-layout folder (result_curves.csv, route_ranks.csv).
     Localise(crate::localise::cmd::LocaliseArgs),
+    /// Evaluate a golden-layout folder: metrics, curves, plots, report/index.html.
+    Eval(crate::eval::cmd::EvalArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -50,6 +52,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Graph(a) => crate::graph::cmd::run(a),
         Command::Localise(a) => crate::localise::cmd::run(a),
+        Command::Eval(a) => crate::eval::cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -245,6 +245,23 @@ pub struct Workspace {
     cur: Vec<u32>,
     next: Vec<u32>,
     costs: Vec<f64>,
+    /// When set, the top candidates' paths at every length are kept in
+    /// [`Workspace::tops`] (for tests and inspection; slower).
+    pub record_tops: bool,
+    /// The top candidates (paths, best first) at each length, if recorded.
+    pub tops: Vec<Vec<Vec<u32>>>,
+}
+
+impl Tree {
+    fn path(&self, mut n: u32) -> Vec<u32> {
+        let mut p = Vec::new();
+        while n != NONE {
+            p.push(self.loc[n as usize]);
+            n = self.parent[n as usize];
+        }
+        p.reverse();
+        p
+    }
 }
 
 /// Searches one route; returns the rank (0 or 1..=top) at each length.
@@ -263,7 +280,10 @@ pub fn search_route(
         cur,
         next,
         costs,
+        record_tops,
+        tops,
     } = ws;
+    tops.clear();
     tree.clear();
     cur.clear();
     let mut ranks = Vec::with_capacity(len);
@@ -284,6 +304,9 @@ pub fn search_route(
             .position(|&n| tree.matches(n, query.route, m, cfg.window))
             .map_or(0, |i| (i + 1) as Rank);
         ranks.push(rank);
+        if *record_tops {
+            tops.push(top.iter().map(|&n| tree.path(n)).collect());
+        }
         if m == len {
             break;
         }
