@@ -134,7 +134,8 @@ proptest! {
         let cost = DescriptorCost { features: &features };
         let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
-        let mut ws = Workspace { record_tops: true, ..Workspace::default() };
+        let mut ws = Workspace::default();
+        ws.record_tops = true;
         let got = search_route(&sg, &cost, &c.cfg, q, &mut ws);
         prop_assert_eq!(got, want, "ranks, n={}", n);
         // The whole ordered top-k, not just the ranks: this pins the tie order.

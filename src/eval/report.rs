@@ -207,9 +207,7 @@ pub fn evaluate_area(golden: &Path, out: &Path) -> Result<PathBuf, EvalError> {
             );
         }
     }
-    let zero = ZeroCost {
-        locations: area.graph.len(),
-    };
+    let zero = ZeroCost;
     run(
         "turns_only_turns30_keep100".into(),
         "turns",

@@ -14,12 +14,10 @@ pub fn brute_search_route(
     query: Query<'_>,
 ) -> (Vec<Rank>, Vec<Vec<Vec<u32>>>) {
     let len = query.route.len();
-    let mut costs = Vec::new();
     let mut cands: Vec<(Vec<u32>, f64)> = (0..graph.len() as u32).map(|v| (vec![v], 0.0)).collect();
     let mut ranks = Vec::new();
     let mut tops = Vec::new();
     for m in 1..=len {
-        cost.costs(m - 1, query.route[m - 1], &mut costs);
         let qbit = if m >= 2 {
             query.turns.get(m - 2).copied()
         } else {
@@ -27,7 +25,7 @@ pub fn brute_search_route(
         };
         let mut scored = Vec::with_capacity(cands.len());
         for (path, score) in cands {
-            let mut inc = costs[*path.last().expect("non-empty") as usize];
+            let mut inc = cost.cost(m - 1, query.route[m - 1], *path.last().expect("non-empty"));
             if let (Some(q), [.., a, b]) = (qbit, path.as_slice()) {
                 let bit = turn_bit(graph.yaw(*a), graph.yaw(*b), cfg.turn_threshold_deg);
                 match cfg.turns {

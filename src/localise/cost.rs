@@ -11,8 +11,8 @@ pub struct DescriptorCost<'a> {
 }
 
 impl CostModel for DescriptorCost<'_> {
-    fn costs(&self, _step: usize, q: u32, out: &mut Vec<f64>) {
-        self.features.cost_row(q, out);
+    fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
+        self.features.cost(q, v)
     }
 }
 
@@ -55,33 +55,22 @@ impl<'a> FusedCost<'a> {
 }
 
 impl CostModel for FusedCost<'_> {
-    fn costs(&self, _step: usize, q: u32, out: &mut Vec<f64>) {
-        let mut row = Vec::new();
-        out.clear();
-        for (k, (p, s)) in self.parts.iter().zip(&self.scales).enumerate() {
-            p.cost_row(q, &mut row);
-            if k == 0 {
-                out.extend(row.iter().map(|d| d / s));
-            } else {
-                for (o, d) in out.iter_mut().zip(&row) {
-                    *o += d / s;
-                }
-            }
-        }
+    fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
+        self.parts
+            .iter()
+            .zip(&self.scales)
+            .map(|(p, s)| p.cost(q, v) / s)
+            .sum()
     }
 }
 
 /// No descriptors at all: every step costs 0, so only the turn constraint
 /// separates candidates (the turn-only baseline; ties resolve in the stable
 /// generation order).
-pub struct ZeroCost {
-    /// Number of map locations.
-    pub locations: usize,
-}
+pub struct ZeroCost;
 
 impl CostModel for ZeroCost {
-    fn costs(&self, _step: usize, _q: u32, out: &mut Vec<f64>) {
-        out.clear();
-        out.resize(self.locations, 0.0);
+    fn cost(&self, _step: usize, _q: u32, _v: u32) -> f64 {
+        0.0
     }
 }

@@ -236,11 +236,19 @@ pub struct FeaturePair {
 }
 
 impl FeaturePair {
+    /// The cost of matching query location `q`'s image against map row `v`.
+    pub fn cost(&self, q: u32, v: u32) -> f64 {
+        step_cost(
+            self.metric,
+            self.image.row(q as usize),
+            self.map.row(v as usize),
+        )
+    }
+
     /// The cost of matching query location `q`'s image against every map row.
     pub fn cost_row(&self, q: u32, out: &mut Vec<f64>) {
-        let img = self.image.row(q as usize);
         out.clear();
-        out.extend((0..self.map.rows()).map(|v| step_cost(self.metric, img, self.map.row(v))));
+        out.extend((0..self.map.rows() as u32).map(|v| self.cost(q, v)));
     }
 }
 
@@ -602,4 +610,38 @@ pub fn compute_turns(graph: &AreaGraph, routes: &Routes, threshold_deg: u32) -> 
             })
             .collect(),
     }
+}
+
+/// Writes `metadata.csv` and `edges.csv` for `graph` into `dir` (the layout
+/// yah's own datasets are exported in: one location per directed state).
+/// `bearing_deg` is written as the successor's yaw (the search ignores it).
+pub fn write_graph(dir: &Path, graph: &AreaGraph) -> Result<(), crate::store::StoreError> {
+    crate::store::write_atomic(&dir.join("metadata.csv"), |w| {
+        writeln!(
+            w,
+            "index,streetlearn_global_index,lat,lon,yaw_deg,highway_flag,out_degree"
+        )?;
+        for (i, l) in graph.locations.iter().enumerate() {
+            let (lat, lon) = l.lat_lon.map_or((String::new(), String::new()), |(a, b)| {
+                (format!("{a:.6}"), format!("{b:.6}"))
+            });
+            writeln!(
+                w,
+                "{i},{i},{lat},{lon},{},{},{}",
+                l.yaw_deg,
+                u8::from(l.highway),
+                graph.successors(i as u32).len()
+            )?;
+        }
+        Ok(())
+    })?;
+    crate::store::write_atomic(&dir.join("edges.csv"), |w| {
+        writeln!(w, "from_index,to_index,order,bearing_deg")?;
+        for v in 0..graph.len() as u32 {
+            for (o, &s) in graph.successors(v).iter().enumerate() {
+                writeln!(w, "{v},{s},{o},{}", graph.yaw(s))?;
+            }
+        }
+        Ok(())
+    })
 }

@@ -80,12 +80,32 @@ pub struct Query<'a> {
     pub turns: &'a [bool],
 }
 
-/// Supplies step costs: the cost of each map location against one query step.
+/// Supplies step costs: the cost of a map location against one query step.
 pub trait CostModel: Sync {
-    /// Fills `out[v]` with the cost of matching step `step` of the query
-    /// (its location `q`) against map location `v`. Costs must be finite
-    /// and ≥ 0 for the search to stay exact.
-    fn costs(&self, step: usize, q: u32, out: &mut Vec<f64>);
+    /// The cost of matching step `step` of the query (its location `q`)
+    /// against map location `v`. Must be finite; the search memoises it
+    /// per step, so it is called at most once per (step, v).
+    fn cost(&self, step: usize, q: u32, v: u32) -> f64;
+}
+
+/// Per-step memo of [`CostModel::cost`] (NaN = not yet computed).
+struct CostMemo<'a> {
+    model: &'a dyn CostModel,
+    step: usize,
+    q: u32,
+}
+
+impl CostMemo<'_> {
+    #[inline]
+    fn get(&self, row: &mut [f64], v: u32) -> f64 {
+        let c = row[v as usize];
+        if !c.is_nan() {
+            return c;
+        }
+        let c = self.model.cost(self.step, self.q, v);
+        row[v as usize] = c;
+        c
+    }
 }
 
 /// Correctness of the candidates at one step: rank 1..=top of the first
@@ -290,9 +310,8 @@ pub fn search_route(
     if len == 0 {
         return ranks;
     }
-    cost.costs(0, query.route[0], costs);
     for v in 0..graph.len() as u32 {
-        let id = tree.push(v, NONE, costs[v as usize], 0);
+        let id = tree.push(v, NONE, cost.cost(0, query.route[0], v), 0);
         cur.push(id);
     }
     let mut top: Vec<u32> = Vec::with_capacity(cfg.top);
@@ -311,7 +330,13 @@ pub fn search_route(
             break;
         }
         // Extend into step m+1, with its turn rule and cost applied at once.
-        cost.costs(m, query.route[m], costs);
+        costs.clear();
+        costs.resize(graph.len(), f64::NAN);
+        let memo = CostMemo {
+            model: cost,
+            step: m,
+            q: query.route[m],
+        };
         let qbit = query.turns.get(m - 1).copied();
         next.clear();
         for &c in cur.iter() {
@@ -324,7 +349,7 @@ pub fn search_route(
                 if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
                     continue;
                 }
-                let mut inc = costs[s as usize];
+                let mut penalty = None;
                 match (cfg.turns, qbit) {
                     (TurnMode::Hard, Some(q)) => {
                         if turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q {
@@ -333,11 +358,13 @@ pub fn search_route(
                     }
                     (TurnMode::Soft(p), Some(q)) => {
                         if turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q {
-                            inc = p + inc;
+                            penalty = Some(p);
                         }
                     }
                     _ => {}
                 }
+                let d = memo.get(costs, s);
+                let inc = penalty.map_or(d, |p| p + d);
                 let id = tree.push(s, c, base + inc, o as u8);
                 next.push(id);
             }

@@ -1,0 +1,58 @@
+//! The whole 500-route evaluation of one configuration on the golden Union
+//! Square data (`$YAH_SHARED/golden/unionsquare5k`, default ../shared).
+
+use std::path::PathBuf;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+use yah::localise::cost::DescriptorCost;
+use yah::localise::golden::GoldenArea;
+use yah::localise::localise_with;
+use yah::localise::search::{SearchConfig, SearchGraph, TurnMode};
+
+fn golden_dir() -> Option<PathBuf> {
+    let shared = std::env::var_os("YAH_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let dir = shared.join("golden/unionsquare5k");
+    dir.join("metadata.csv").is_file().then_some(dir)
+}
+
+fn bench(c: &mut Criterion) {
+    let Some(dir) = golden_dir() else {
+        eprintln!("!!!!!!!! SKIPPED: golden data not found (set YAH_SHARED) !!!!!!!!");
+        return;
+    };
+    yah::progress::set_verbosity(-1);
+    let area = GoldenArea::read(&dir).expect("golden area");
+    let turns = area.turns(30).expect("turns");
+    let sg = SearchGraph::new(&area.graph, area.routes.route_len());
+    let mut g = c.benchmark_group("localise_500_routes");
+    g.sample_size(10);
+    for (features, hard, keep) in [
+        ("es_s1", false, 100.0),
+        ("es_s1", true, 100.0),
+        ("es_s1", false, 50.0),
+        ("bsd_resnet18", true, 50.0),
+        ("bsd_resnet18", false, 100.0),
+    ] {
+        let f = area.features(features).expect("features");
+        let cfg = SearchConfig {
+            keep_pct: keep,
+            turns: if hard { TurnMode::Hard } else { TurnMode::Off },
+            ..SearchConfig::default()
+        };
+        let name = format!(
+            "{features}{}_keep{keep}",
+            if hard { "_turns30" } else { "" }
+        );
+        let cost = DescriptorCost { features: &f };
+        g.bench_function(&name, |b| {
+            b.iter(|| localise_with(&sg, &area.routes, Some(&turns), &cost, &cfg, &name))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
