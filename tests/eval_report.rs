@@ -14,7 +14,8 @@ use yah::localise::npy::{encode_npy_f32, encode_npy_u8};
 use yah::localise::simulate::{simulate_routes, write_routes};
 
 /// A 10×10 block of two-way streets: one location per (node, heading), with
-/// successors straight on, left and right (no U-turns). Row 0 is highway.
+/// successors straight on and, at every fourth node, also right (sparse
+/// branching, like real location graphs). Row 0 is highway.
 fn grid_area() -> AreaGraph {
     let n = 10i32;
     let dirs = [(0, 1, 0), (1, 0, 90), (0, -1, 180), (-1, 0, 270)];
@@ -33,8 +34,9 @@ fn grid_area() -> AreaGraph {
                 let (nx, ny) = (x + dx, y + dy);
                 let mut s = Vec::new();
                 if (0..n).contains(&nx) && (0..n).contains(&ny) {
-                    for nd in [d, (d + 3) % 4, (d + 1) % 4] {
-                        s.push(id(nx, ny, nd));
+                    s.push(id(nx, ny, d));
+                    if (nx + 2 * ny) % 4 == 0 {
+                        s.push(id(nx, ny, (d + 1) % 4));
                     }
                 }
                 succ.push(s);
@@ -47,7 +49,7 @@ fn grid_area() -> AreaGraph {
 fn write_area(dir: &Path) -> AreaGraph {
     let graph = grid_area();
     write_graph(dir, &graph).unwrap();
-    let routes = simulate_routes(&graph, 60, 12, 7).unwrap();
+    let routes = simulate_routes(&graph, 40, 8, 7).unwrap();
     write_routes(dir, &graph, &routes).unwrap();
     let n = graph.len();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -88,7 +90,7 @@ fn simulated_routes_follow_the_rules_and_read_back() {
     let graph = write_area(dir.path());
     let area = GoldenArea::read(dir.path()).unwrap();
     assert_eq!(area.graph, graph);
-    assert_eq!(area.routes.routes.len(), 60);
+    assert_eq!(area.routes.routes.len(), 40);
     let mut seen = std::collections::HashSet::new();
     for r in &area.routes.routes {
         assert!(seen.insert(r.clone()), "duplicate route");
