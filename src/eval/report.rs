@@ -423,11 +423,11 @@ pub fn evaluate_area(golden: &Path, out: &Path) -> Result<PathBuf, EvalError> {
     }
     for name in features.keys() {
         for side in ["image", "map"] {
-            let file = if name.starts_with("bsd_") {
+            let file = if let Some(net) = name.strip_prefix("bsd_") {
                 if side == "map" {
                     "bsd_map.npy".to_string()
                 } else {
-                    format!("bsd_image_{}.npy", &name[4..])
+                    format!("bsd_image_{net}.npy")
                 }
             } else {
                 format!("{name}_{side}.npy")

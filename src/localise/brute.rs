@@ -30,7 +30,7 @@ pub fn brute_search_route(
                 let bit = turn_bit(graph.yaw(*a), graph.yaw(*b), cfg.turn_threshold_deg);
                 match cfg.turns {
                     TurnMode::Hard if bit != q => continue,
-                    TurnMode::Soft(p) if bit != q => inc = p + inc,
+                    TurnMode::Soft(p) if bit != q => inc += p,
                     _ => {}
                 }
             }

@@ -350,20 +350,14 @@ pub fn search_route(
                     continue;
                 }
                 let mut penalty = None;
+                let differs = |q: bool| turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q;
                 match (cfg.turns, qbit) {
-                    (TurnMode::Hard, Some(q)) => {
-                        if turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q {
-                            continue;
-                        }
-                    }
-                    (TurnMode::Soft(p), Some(q)) => {
-                        if turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q {
-                            penalty = Some(p);
-                        }
-                    }
+                    (TurnMode::Hard, Some(q)) if differs(q) => continue,
+                    (TurnMode::Soft(p), Some(q)) if differs(q) => penalty = Some(p),
                     _ => {}
                 }
                 let d = memo.get(costs, s);
+                // (IEEE addition is commutative, so this equals the reference's `inc += p`.)
                 let inc = penalty.map_or(d, |p| p + d);
                 let id = tree.push(s, c, base + inc, o as u8);
                 next.push(id);
