@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use super::cost::{DescriptorCost, FusedCost};
 use super::golden::GoldenArea;
 use super::results::{write_curves_csv, write_ranks_csv};
-use super::search::{SearchConfig, TurnMode};
+use super::search::{CostModel, SearchConfig, TurnMode};
 use super::{localise_routes, method_label};
 
 /// Which localiser to run.
@@ -72,40 +72,35 @@ pub fn run(a: LocaliseArgs) -> anyhow::Result<()> {
         turn_threshold_deg: f64::from(a.turns.unwrap_or(30)),
         ..SearchConfig::default()
     };
-    let (ranks, label) = match a.method {
-        Method::Authors => {
-            let f = area.features(&a.features)?;
-            let label = method_label(&a.features, a.turns, a.keep);
-            let cost = DescriptorCost { features: &f };
-            (
-                localise_routes(
-                    &area.graph,
-                    &area.routes,
-                    turns.as_ref(),
-                    &cost,
-                    &cfg,
-                    &label,
-                ),
-                label,
-            )
-        }
-        Method::Fused => {
-            let (s1, s2) = (area.features("es_s1")?, area.features("es_s2")?);
-            let label = method_label("fused_s1s2", a.turns, a.keep);
-            let cost = FusedCost::new(vec![&s1, &s2]);
-            (
-                localise_routes(
-                    &area.graph,
-                    &area.routes,
-                    turns.as_ref(),
-                    &cost,
-                    &cfg,
-                    &label,
-                ),
-                label,
-            )
-        }
+    // The descriptors each method needs: one pair, or S1 and S2 to fuse.
+    let names: Vec<&str> = match a.method {
+        Method::Authors => vec![a.features.as_str()],
+        Method::Fused => vec!["es_s1", "es_s2"],
     };
+    let pairs = names
+        .iter()
+        .map(|n| area.features(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (cost, label): (Box<dyn CostModel>, String) = match a.method {
+        Method::Authors => (
+            Box::new(DescriptorCost {
+                features: &pairs[0],
+            }),
+            method_label(&a.features, a.turns, a.keep),
+        ),
+        Method::Fused => (
+            Box::new(FusedCost::new(pairs.iter().collect())),
+            method_label("fused_s1s2", a.turns, a.keep),
+        ),
+    };
+    let ranks = localise_routes(
+        &area.graph,
+        &area.routes,
+        turns.as_ref(),
+        cost.as_ref(),
+        &cfg,
+        &label,
+    );
     write_curves_csv(&a.out.join("result_curves.csv"), &[&ranks])
         .context("writing result_curves.csv")?;
     write_ranks_csv(&a.out.join("route_ranks.csv"), &ranks).context("writing route_ranks.csv")?;
