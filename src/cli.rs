@@ -30,6 +30,10 @@ pub enum Command {
     Graph(crate::graph::cmd::GraphArgs),
     /// Read an OSM extract and print a summary of its features (inspection).
     Osm(crate::osm::cmd::OsmArgs),
+    /// Localise test routes on a golden-layout folder (result_curves.csv, route_ranks.csv).
+    Localise(crate::localise::cmd::LocaliseArgs),
+    /// Evaluate a golden-layout folder: metrics, curves, plots, report/index.html.
+    Eval(crate::eval::cmd::EvalArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -50,6 +54,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Graph(a) => crate::graph::cmd::run(a),
         Command::Osm(a) => crate::osm::cmd::run(a),
+        Command::Localise(a) => crate::localise::cmd::run(a),
+        Command::Eval(a) => crate::eval::cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
