@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::coastline::sea_polygons;
 use super::decode::{Block, NodeRec, RelRec, WayFeat};
 use super::features::{Area, AreaClass, Building, Extract, IngestStats, Railway, Road, Tree};
-use super::nodes::{self, NodeStore, sort_dedup_last};
+use super::nodes::{self, NodeStore, sort_dedup_last, sort_dedup_nodes};
 use super::rings::{assemble_rings, signed_area2};
 use crate::projection::{LocalFrame, Xy};
 
@@ -60,6 +60,7 @@ struct WayOut {
 /// Builds the extract from the decoded blocks (header block first).
 /// Returns `None` when the file holds no nodes.
 pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
+    let t0 = std::time::Instant::now();
     let mut stats = IngestStats {
         bytes,
         ..IngestStats::default()
@@ -74,7 +75,8 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     for (bi, b) in blocks.iter_mut().enumerate() {
         stats.elements_decoded += (b.nodes.len() + b.ways.len() + b.relation_ids.len()) as u64;
         rel_ids.append(&mut b.relation_ids);
-        all_nodes.append(&mut b.nodes);
+        // Take, not append: frees each block's buffer as it is merged.
+        all_nodes.extend(std::mem::take(&mut b.nodes));
         trees.append(&mut b.trees);
         rels.append(&mut b.relations);
         locs.extend(b.ways.iter().enumerate().map(|(i, w)| WayLoc {
@@ -83,7 +85,7 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
             idx: i as u32,
         }));
     }
-    stats.duplicates += sort_dedup_last(&mut all_nodes, |n| n.id);
+    stats.duplicates += sort_dedup_nodes(&mut all_nodes);
     stats.duplicates += sort_dedup_last(&mut locs, |w| w.id);
     stats.duplicates += sort_dedup_last(&mut rel_ids, |&r| r);
     stats.relations = rel_ids.len() as u64;
@@ -96,6 +98,10 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     stats.ways = locs.len() as u64;
     let bbox = header_bbox.unwrap_or_else(|| nodes::extent(&all_nodes));
     let frame = LocalFrame::centred_on(bbox[0], bbox[1], bbox[2], bbox[3]);
+    log::info!(
+        "merged and deduplicated in {:.3} s",
+        t0.elapsed().as_secs_f64()
+    );
     let store = NodeStore::new(all_nodes, &frame);
     let ways = Ways {
         blocks: &blocks,
@@ -149,6 +155,7 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
         coast.extend(o.coast);
     }
 
+    log::info!("ways to features by {:.3} s", t0.elapsed().as_secs_f64());
     let mps: Vec<(Option<MultiPolygon<f64>>, bool)> = rels
         .par_iter()
         .map(|r| multipolygon(&ways, r, &store))
@@ -187,6 +194,10 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
         })
         .collect();
     ex.stats = stats;
+    log::info!(
+        "multipolygons, sea and trees by {:.3} s",
+        t0.elapsed().as_secs_f64()
+    );
     Some(ex)
 }
 

@@ -34,6 +34,7 @@ pub use summary::summary;
 /// Ways that reference nodes missing from the file are cut at each gap and
 /// counted in [`IngestStats`]. Output order is by OSM id.
 pub fn read_extract(path: &Path) -> Result<Extract, OsmError> {
+    let t0 = std::time::Instant::now();
     let frames = frames::Frames::open(path)?;
     let len = frames.len();
     let bar = crate::progress::bar(len, "reading OSM");
@@ -60,6 +61,12 @@ pub fn read_extract(path: &Path) -> Result<Extract, OsmError> {
     for r in results {
         blocks.push(r?);
     }
+    log::info!(
+        "{}: {} blobs decoded in {:.3} s",
+        path.display(),
+        blocks.len(),
+        t0.elapsed().as_secs_f64()
+    );
     build::build(blocks, len).ok_or_else(|| OsmError::Empty {
         path: path.to_path_buf(),
     })

@@ -32,6 +32,21 @@ pub fn sort_dedup_last<T: Send>(v: &mut Vec<T>, id: impl Fn(&T) -> i64 + Sync) -
     (before - v.len()) as u64
 }
 
+/// Sorts nodes by id and keeps one copy of each id. Unlike
+/// [`sort_dedup_last`] this sorts in place (no buffer as large as the
+/// input, which matters for many millions of nodes), so among copies of one
+/// id with different positions an arbitrary but deterministic one is kept;
+/// repeated files hold identical copies. Returns the number removed.
+pub fn sort_dedup_nodes(v: &mut Vec<NodeRec>) -> u64 {
+    if v.windows(2).all(|w| w[0].id < w[1].id) {
+        return 0;
+    }
+    v.par_sort_unstable_by_key(|n| n.id);
+    let before = v.len();
+    v.dedup_by_key(|n| n.id);
+    (before - v.len()) as u64
+}
+
 /// Nodes by id.
 pub struct NodeStore {
     ids: Vec<i64>,
@@ -92,5 +107,9 @@ mod tests {
         assert_eq!(v, vec![(1, 'e'), (2, 'd'), (3, 'c')]);
         let mut s = vec![(1, 'x'), (2, 'y')];
         assert_eq!(sort_dedup_last(&mut s, |t| t.0), 0);
+        let n = |id| NodeRec { id, lat: 1, lon: 2 };
+        let mut nodes = vec![n(5), n(3), n(5), n(1), n(3)];
+        assert_eq!(sort_dedup_nodes(&mut nodes), 2);
+        assert_eq!(nodes, vec![n(1), n(3), n(5)]);
     }
 }
