@@ -72,11 +72,13 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     let mut rels: Vec<RelRec> = Vec::new();
     let mut locs: Vec<WayLoc> = Vec::new();
     let mut rel_ids: Vec<i64> = Vec::new();
+    let mut merger = nodes::BlockMerger::default();
     for (bi, b) in blocks.iter_mut().enumerate() {
         stats.elements_decoded += (b.nodes.len() + b.ways.len() + b.relation_ids.len()) as u64;
         rel_ids.append(&mut b.relation_ids);
-        // Take, not append: frees each block's buffer as it is merged.
-        all_nodes.extend(std::mem::take(&mut b.nodes));
+        // Take: frees each block's buffer as it is merged.
+        // Whole repeated blocks are skipped before the sort, not after it.
+        stats.duplicates += merger.append(&mut all_nodes, std::mem::take(&mut b.nodes));
         trees.append(&mut b.trees);
         rels.append(&mut b.relations);
         locs.extend(b.ways.iter().enumerate().map(|(i, w)| WayLoc {

@@ -10,7 +10,7 @@ use super::frames::Frame;
 use super::tags::{BuildingAttrs, KeyTable, RailAttrs, Tags};
 
 /// A node position in 1e-7 degrees (the PBF default granularity).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct NodeRec {
     /// OSM node id.
     pub id: i64,

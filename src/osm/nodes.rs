@@ -47,6 +47,36 @@ pub fn sort_dedup_nodes(v: &mut Vec<NodeRec>) -> u64 {
     (before - v.len()) as u64
 }
 
+/// Appends node blocks to one vector, skipping any block that repeats an
+/// earlier one exactly (as `osmium cat a a` writes): found by a hash of the
+/// contents, confirmed by comparing the nodes. Costs no extra copy.
+#[derive(Default)]
+pub struct BlockMerger {
+    /// Content hash → (start, len) of the first such block in the output.
+    first: std::collections::HashMap<u64, (usize, usize)>,
+}
+
+impl BlockMerger {
+    /// Appends `block` to `all` unless it repeats; returns the nodes skipped.
+    pub fn append(&mut self, all: &mut Vec<NodeRec>, block: Vec<NodeRec>) -> u64 {
+        use std::hash::{Hash, Hasher};
+        if block.is_empty() {
+            return 0;
+        }
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        block.hash(&mut h);
+        let key = h.finish();
+        if let Some(&(start, len)) = self.first.get(&key)
+            && all[start..start + len] == block[..]
+        {
+            return block.len() as u64;
+        }
+        self.first.entry(key).or_insert((all.len(), block.len()));
+        all.extend(block);
+        0
+    }
+}
+
 /// Nodes by id.
 pub struct NodeStore {
     ids: Vec<i64>,
@@ -111,5 +141,11 @@ mod tests {
         let mut nodes = vec![n(5), n(3), n(5), n(1), n(3)];
         assert_eq!(sort_dedup_nodes(&mut nodes), 2);
         assert_eq!(nodes, vec![n(1), n(3), n(5)]);
+        let mut all = Vec::new();
+        let mut m = BlockMerger::default();
+        assert_eq!(m.append(&mut all, vec![n(1), n(2)]), 0);
+        assert_eq!(m.append(&mut all, vec![n(3)]), 0);
+        assert_eq!(m.append(&mut all, vec![n(1), n(2)]), 2);
+        assert_eq!(all, vec![n(1), n(2), n(3)]);
     }
 }
