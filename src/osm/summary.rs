@@ -1,6 +1,8 @@
 //! The one-screen summary of an extract's features (`yah osm`).
 
 use std::fmt::Write;
+
+use geo::Area as _;
 use std::path::Path;
 
 use super::features::{AreaClass, Extract, RoadClass};
@@ -55,10 +57,12 @@ pub fn summary(path: &Path, ex: &Extract, secs: f64) -> String {
             let _ = write!(o, " {class:?}={n}");
         }
     }
-    let sea = ex.areas.iter().filter(|a| a.osm_id == 0).count();
+    let sea: Vec<_> = ex.areas.iter().filter(|a| a.osm_id == 0).collect();
+    let sea_km2: f64 = sea.iter().map(|a| a.polygon.unsigned_area()).sum::<f64>() / 1e6;
     let _ = writeln!(
         o,
-        " (of the water, {sea} sea polygons from {} coastline ways)",
+        " (of the water, {} sea polygons, {sea_km2:.2} km², from {} coastline ways)",
+        sea.len(),
         s.coastline_ways
     );
     let _ = writeln!(
