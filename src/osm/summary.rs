@@ -58,7 +58,8 @@ pub fn summary(path: &Path, ex: &Extract, secs: f64) -> String {
         }
     }
     let sea: Vec<_> = ex.areas.iter().filter(|a| a.osm_id == 0).collect();
-    let sea_km2: f64 = sea.iter().map(|a| a.polygon.unsigned_area()).sum::<f64>() / 1e6;
+    // `+ 0.0`: an empty f64 sum is -0.0.
+    let sea_km2: f64 = sea.iter().map(|a| a.polygon.unsigned_area()).sum::<f64>() / 1e6 + 0.0;
     let _ = writeln!(
         o,
         " (of the water, {} sea polygons, {sea_km2:.2} km², from {} coastline ways)",
