@@ -115,7 +115,9 @@ pub fn decode(frame: &Frame) -> Result<Block, String> {
 fn fill(pb: &PrimitiveBlock, out: &mut Block) {
     let keys = KeyTable::new(pb.raw_stringtable());
     for group in pb.groups() {
-        for n in group.dense_nodes() {
+        let dense = group.dense_nodes();
+        out.nodes.reserve(dense.len());
+        for n in dense {
             let rec = NodeRec {
                 id: n.id(),
                 lat: n.decimicro_lat(),
@@ -138,7 +140,9 @@ fn fill(pb: &PrimitiveBlock, out: &mut Block) {
                 out.trees.push(rec);
             }
         }
-        for w in group.ways() {
+        let ways = group.ways();
+        out.ways.reserve(ways.len());
+        for w in ways {
             let t = keys.tags(w.raw_tags());
             let start = out.refs.len() as u32;
             out.refs.extend(w.refs());
