@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Ingest benchmark with its anchors, on the same files in the same run:
-#   yah's read_extract (`yah -q osm --osm F`: PBF -> typed features),
+#   yah's read_extract (`yah -q osm --osm F`: PBF -> typed features;
+#   $YAH_BIN, default target/release/yah),
 #   osmium-tool `osmium fileinfo -e` (C++ libosmium, decodes every element),
 #   pyosmium with Python handlers (counts elements, reads a tag).
 # Files: every .osm.pbf in $YAH_SHARED/osm, and out/bench/large.osm.pbf =
@@ -22,8 +23,8 @@ if [ ! -x .venv-bench/bin/python ] || ! .venv-bench/bin/python -c 'import osmium
   python3 -m venv .venv-bench
   .venv-bench/bin/pip install -q --disable-pip-version-check osmium
 fi
-cargo build --release --quiet
-YAH=target/release/yah
+# YAH_BIN overrides the binary (e.g. to time another build); else release.
+if [ -n "${YAH_BIN:-}" ]; then YAH=$YAH_BIN; else cargo build --release --quiet; YAH=target/release/yah; fi
 
 mapfile -t FILES < <(ls "$SHARED"/osm/*.osm.pbf | sort)
 LARGE=$OUT/large.osm.pbf
@@ -61,7 +62,8 @@ best_of() {
   local best_wall="" best_cpu=""
   for _ in $(seq "$RUNS"); do
     local t
-    t=$( { /usr/bin/time -f "%e %U %S" "$@" >/dev/null 2>/dev/null; } 2>&1 | tail -1)
+    /usr/bin/time -o "$OUT/.time" -f "%e %U %S" "$@" >/dev/null 2>&1
+    t=$(tail -1 "$OUT/.time")
     read -r wall user sys <<<"$t"
     local cpu
     cpu=$(echo "$user + $sys" | bc -l)
@@ -71,8 +73,8 @@ best_of() {
 }
 
 {
-  echo "| file | MB | tool | wall s | CPU s | MB/s (wall) |"
-  echo "|---|---:|---|---:|---:|---:|"
+  echo "| file | MB | tool | wall s | CPU s | MB/s (wall) | MB/s per CPU-s |"
+  echo "|---|---:|---|---:|---:|---:|---:|"
   for f in "${FILES[@]}" "$LARGE"; do
     mb=$(echo "$(stat -c %s "$f") / 1000000" | bc -l)
     for tool in yah osmium pyosmium; do
@@ -82,8 +84,8 @@ best_of() {
         pyosmium) cmd=(.venv-bench/bin/python "$OUT/pyosmium_handlers.py" "$f") ;;
       esac
       read -r wall cpu <<<"$(best_of "${cmd[@]}")"
-      printf "| %s | %.1f | %s | %.3f | %.3f | %.1f |\n" "$(basename "$f")" "$mb" "$tool" "$wall" "$cpu" \
-        "$(echo "$mb / ($wall + 0.0005)" | bc -l)"
+      printf "| %s | %.1f | %s | %.3f | %.3f | %.1f | %.1f |\n" "$(basename "$f")" "$mb" "$tool" "$wall" "$cpu" \
+        "$(echo "$mb / ($wall + 0.0005)" | bc -l)" "$(echo "$mb / ($cpu + 0.0005)" | bc -l)"
     done
   done
   echo
