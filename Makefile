@@ -40,6 +40,11 @@ test: data/Helsinki.osm.pbf pyenv
 bench: build data/Helsinki.osm.pbf
 	$(CARGO) bench --locked
 
+# Rewrites the expected tile images in fixtures/tiles/ on purpose, after a
+# deliberate change of the renderer or the styles; review them before committing.
+fixtures: data/Helsinki.osm.pbf
+	YAH_WRITE_FIXTURES=1 $(CARGO) test --locked --test fixtures_tiles
+
 fmt:
 	$(CARGO) fmt --all
 

@@ -30,6 +30,10 @@ pub enum Command {
     Graph(crate::graph::cmd::GraphArgs),
     /// Read an OSM extract and print a summary of its features (inspection).
     Osm(crate::osm::cmd::OsmArgs),
+    /// Render one heading-up map tile around a point (inspection).
+    Tile(crate::render::cmd::TileArgs),
+    /// Render every location's tiles at every scale into Parquet shards.
+    Tiles(crate::render::cmd::TilesArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -50,6 +54,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Graph(a) => crate::graph::cmd::run(a),
         Command::Osm(a) => crate::osm::cmd::run(a),
+        Command::Tile(a) => crate::render::cmd::run_tile(a),
+        Command::Tiles(a) => crate::render::cmd::run_tiles(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -9,10 +9,13 @@
 //! same tile turned 180° ([`encode::rotate_180`]).
 
 pub mod clip;
+pub mod cmd;
 pub mod config;
 pub mod draw;
 pub mod encode;
+pub mod preview;
 pub mod scene;
+pub mod stage;
 pub mod style;
 
 pub use config::TileConfig;
