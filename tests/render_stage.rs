@@ -35,7 +35,11 @@ fn location(id: u32, lat: f64, lon: f64, heading_deg: f32) -> Location {
 fn setup(dir: &Path) -> Option<PathBuf> {
     let pbf = root().join("data/Helsinki.osm.pbf");
     if !pbf.exists() {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "{} missing", pbf.display());
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "{} missing",
+            pbf.display()
+        );
         eprintln!("WARNING: {} missing; skipping", pbf.display());
         return None;
     }
@@ -87,13 +91,22 @@ fn tiles_stage_writes_every_location_at_both_scales_and_resumes() {
         for i in 0..b.num_rows() {
             let img = yah::render::encode::decode_png(png.value(i)).unwrap();
             assert_eq!(img.dimensions(), (256, 256));
-            rows.push((ids.value(i), scale.value(i).to_string(), m.value(i), h.value(i)));
+            rows.push((
+                ids.value(i),
+                scale.value(i).to_string(),
+                m.value(i),
+                h.value(i),
+            ));
         }
     }
     assert_eq!(rows.len(), 10);
     for (k, (id, scale, m, h)) in rows.iter().enumerate() {
         assert_eq!(*id, k as u32 / 2);
-        let (name, metres) = if k % 2 == 0 { ("s1", 152.87) } else { ("s2", 76.44) };
+        let (name, metres) = if k % 2 == 0 {
+            ("s1", 152.87)
+        } else {
+            ("s2", 76.44)
+        };
         assert_eq!((scale.as_str(), *m), (name, metres));
         assert_eq!(*h, 45.0 * *id as f32);
     }

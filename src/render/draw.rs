@@ -266,6 +266,11 @@ impl<'a> Renderer<'a> {
             pb.close();
         }
         let Some(path) = pb.finish() else { return };
+        // A ring clipped to a sliver along the window edge has no area.
+        let b = path.bounds();
+        if b.width() <= 0.0 || b.height() <= 0.0 {
+            return;
+        }
         pm.fill_path(
             &path,
             &paint(fill),

@@ -27,7 +27,6 @@ fn arrow(pm: &mut Pixmap, at: [f32; 2], dir: [f32; 2], len: f32, rgb: [u8; 3]) {
     pb.close();
     let path = pb.finish().expect("arrow has area");
     let mut p = Paint::default();
-    p.anti_alias = true;
     p.set_color_rgba8(255, 255, 255, 255);
     let rim = tiny_skia::Stroke {
         width: 3.0,
