@@ -2,11 +2,17 @@
 //!
 //! The tile is a square of `metres_across` metres of the local metric frame
 //! (true scale, x east / y north), centred on the location and turned so the
-//! heading points up. The authors instead rendered Web Mercator z18/z19 tiles
-//! through a polar-projection trick to get the rotation; their pixels are
-//! square in Mercator, which at 40.7°N is not true scale (and their polar
-//! trick adds an east–west stretch). yah's pixels are square metres of the
-//! ground, the same in every direction and at every latitude.
+//! heading points up.
+//!
+//! How this differs from the authors' tiles: they drew with Mapnik from a
+//! PostGIS database, turning the map by changing its projection per tile so
+//! the heading pointed up (the issue calls it a polar-projection trick; the
+//! paper says only "map projection aligned with the GSV heading"). Their
+//! scales are Web-Mercator z18/z19 tile widths, 152.87 m and 76.44 m at the
+//! equator, so the ground a tile covers depends on that projection's scale
+//! at the tile and can differ between its two axes. yah's pixels are square
+//! metres of the ground, the same in every direction and at every latitude:
+//! S1 is 152.87 m across on the ground, wherever the tile is.
 
 use tiny_skia::{
     FillRule, LineCap, LineJoin, Paint, Path, PathBuilder, Pixmap, Stroke, StrokeDash, Transform,
@@ -39,14 +45,41 @@ impl TileView {
     /// The pixel position (x right, y down; pixel centres at +0.5) of a
     /// point of the local frame.
     pub fn to_px(&self, p: Xy) -> Px {
-        let (s, c) = self.heading_deg.to_radians().sin_cos();
+        self.projector().to_px(p)
+    }
+
+    /// The map from the local frame to this tile's pixels, with its
+    /// trigonometry done once.
+    pub fn projector(&self) -> Projector {
+        let (sin, cos) = self.heading_deg.to_radians().sin_cos();
+        let k = self.px_per_m();
+        Projector {
+            centre: self.centre,
+            sin_k: sin * k,
+            cos_k: cos * k,
+            half: self.size_px as f64 / 2.0,
+        }
+    }
+}
+
+/// Local frame → tile pixels for one [`TileView`].
+#[derive(Debug, Clone, Copy)]
+pub struct Projector {
+    centre: Xy,
+    sin_k: f64,
+    cos_k: f64,
+    half: f64,
+}
+
+impl Projector {
+    /// The pixel position of a point of the local frame.
+    #[inline]
+    pub fn to_px(&self, p: Xy) -> Px {
         let d = [p[0] - self.centre[0], p[1] - self.centre[1]];
         // Forward (the heading) maps to up and its right-hand side to right.
-        let ahead = d[0] * s + d[1] * c;
-        let right = d[0] * c - d[1] * s;
-        let k = self.px_per_m();
-        let h = self.size_px as f64 / 2.0;
-        [h + right * k, h - ahead * k]
+        let ahead = d[0] * self.sin_k + d[1] * self.cos_k;
+        let right = d[0] * self.cos_k - d[1] * self.sin_k;
+        [self.half + right, self.half - ahead]
     }
 }
 
@@ -105,6 +138,7 @@ impl<'a> Renderer<'a> {
     pub fn render_into(&self, view: &TileView, scratch: &mut Scratch, pm: &mut Pixmap) {
         pm.fill(self.style.background.to_skia());
         let k = view.px_per_m();
+        let proj = view.projector();
         // The tile's corners lie half a diagonal from its centre; widths and
         // outlines reach a little further.
         let half = view.metres_across * std::f64::consts::FRAC_1_SQRT_2 + self.margin_m;
@@ -132,7 +166,7 @@ impl<'a> Renderer<'a> {
                 for &i in &vis.railways {
                     let r = &self.scene.railways[i as usize];
                     if r.tunnel == tunnel {
-                        add_polyline(&mut pb, view, &win, &r.points);
+                        add_polyline(&mut pb, &proj, &win, &r.points);
                     }
                 }
                 if let Some(path) = pb.finish() {
@@ -158,6 +192,7 @@ impl<'a> Renderer<'a> {
     /// keeps the number of strokes small and translucent casings even.
     fn draw_roads(&self, pm: &mut Pixmap, view: &TileView, win: &Window, ids: &[u32]) {
         let k = view.px_per_m();
+        let proj = view.projector();
         let roads = &self.scene.roads;
         let mut start = 0;
         while start < ids.len() {
@@ -173,7 +208,7 @@ impl<'a> Renderer<'a> {
                     if r.level != level || r.kind != kind || r.layer != layer {
                         break;
                     }
-                    add_polyline(&mut pb, view, win, &r.points);
+                    add_polyline(&mut pb, &proj, win, &r.points);
                     end += 1;
                 }
                 if let Some(path) = pb.finish() {
@@ -181,13 +216,16 @@ impl<'a> Renderer<'a> {
                 }
             }
             let lv = &self.style.levels;
-            for (kind, layer, path) in &groups {
-                let rs = &self.style.roads[*layer as usize];
-                let opacity = if *kind == RoadKind::Tunnel {
+            let opacity = |kind: RoadKind| {
+                if kind == RoadKind::Tunnel {
                     lv.tunnel_opacity
                 } else {
                     1.0
-                };
+                }
+            };
+            for (kind, layer, path) in &groups {
+                let rs = &self.style.roads[*layer as usize];
+                let opacity = opacity(*kind);
                 let casing = match (kind, rs.casing) {
                     (RoadKind::Bridge, Some(_)) => Some((
                         lv.bridge_casing,
@@ -214,11 +252,7 @@ impl<'a> Renderer<'a> {
             }
             for (kind, layer, path) in &groups {
                 let rs = &self.style.roads[*layer as usize];
-                let opacity = if *kind == RoadKind::Tunnel {
-                    lv.tunnel_opacity
-                } else {
-                    1.0
-                };
+                let opacity = opacity(*kind);
                 if opacity <= 0.0 {
                     continue;
                 }
@@ -250,10 +284,11 @@ impl<'a> Renderer<'a> {
         outline: Option<(Colour, f32)>,
         scratch: &mut Scratch,
     ) {
+        let proj = view.projector();
         let mut pb = PathBuilder::new();
         for ring in &poly.rings {
             scratch.ring.clear();
-            scratch.ring.extend(ring.iter().map(|&p| view.to_px(p)));
+            scratch.ring.extend(ring.iter().map(|&p| proj.to_px(p)));
             win.ring(&scratch.ring, &mut scratch.clipped);
             if scratch.clipped.len() < 3 {
                 continue;
@@ -292,7 +327,7 @@ impl<'a> Renderer<'a> {
 
 /// Adds the parts of a polyline that fall inside `win` to `pb`, as
 /// continuous sub-paths where consecutive segments stay inside.
-fn add_polyline(pb: &mut PathBuilder, view: &TileView, win: &Window, points: &[Xy]) {
+fn add_polyline(pb: &mut PathBuilder, view: &Projector, win: &Window, points: &[Xy]) {
     let mut prev = view.to_px(points[0]);
     let mut open = false;
     for &p in &points[1..] {
