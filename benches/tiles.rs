@@ -163,7 +163,10 @@ fn bench(c: &mut Criterion) {
     compare_with_mapnik(&r, &views);
 
     let mut g = c.benchmark_group("tiles");
+    // Each iteration is 1,000 tiles (seconds), so few samples suffice.
     g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_secs(1));
+    g.measurement_time(std::time::Duration::from_secs(10));
     g.throughput(Throughput::Elements(N as u64));
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
