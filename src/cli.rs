@@ -34,6 +34,10 @@ pub enum Command {
     Localise(crate::localise::cmd::LocaliseArgs),
     /// Evaluate a golden-layout folder: metrics, curves, plots, report/index.html.
     Eval(crate::eval::cmd::EvalArgs),
+    /// Render one heading-up map tile around a point (inspection).
+    Tile(crate::render::cmd::TileArgs),
+    /// Render every location's tiles at every scale into Parquet shards.
+    Tiles(crate::render::cmd::TilesArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -56,6 +60,8 @@ pub fn main() -> ExitCode {
         Command::Osm(a) => crate::osm::cmd::run(a),
         Command::Localise(a) => crate::localise::cmd::run(a),
         Command::Eval(a) => crate::eval::cmd::run(a),
+        Command::Tile(a) => crate::render::cmd::run_tile(a),
+        Command::Tiles(a) => crate::render::cmd::run_tiles(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
