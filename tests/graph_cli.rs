@@ -15,6 +15,17 @@ fn yah(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// `yah graph --osm F --out DIR`.
+fn graph_osm(f: &Path, out: &Path) -> Output {
+    yah(&[
+        "graph",
+        "--osm",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 /// The run failed with exactly one line on stderr containing every `needle`,
 /// and left nothing in `out`.
 fn fails_cleanly(o: &Output, out: &Path, needles: &[&str]) {
@@ -104,13 +115,7 @@ fn graph_of_helsinki_with_flag_overrides() {
 fn missing_extract_is_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = yah(&[
-        "graph",
-        "--osm",
-        "no/such.osm.pbf",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = graph_osm(Path::new("no/such.osm.pbf"), &out);
     fails_cleanly(&o, &out, &["no/such.osm.pbf", "not found"]);
 }
 
@@ -120,13 +125,7 @@ fn a_text_file_is_not_pbf() {
     let f = dir.path().join("roads.osm.pbf");
     std::fs::write(&f, "just some text, not protobuf\n").unwrap();
     let out = dir.path().join("out");
-    let o = yah(&[
-        "graph",
-        "--osm",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = graph_osm(&f, &out);
     fails_cleanly(&o, &out, &["roads.osm.pbf", "not an OSM PBF"]);
 }
 
@@ -140,13 +139,7 @@ fn truncated_pbf_is_one_line() {
     let bytes = std::fs::read(&pbf).unwrap();
     std::fs::write(&f, &bytes[..bytes.len() / 2]).unwrap();
     let out = dir.path().join("out");
-    let o = yah(&[
-        "graph",
-        "--osm",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = graph_osm(&f, &out);
     fails_cleanly(&o, &out, &["cut.osm.pbf", "truncated"]);
 }
 

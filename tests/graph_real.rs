@@ -107,37 +107,39 @@ fn check_areas_connected(g: &LocationGraph) {
     }
 }
 
+/// The checks every real extract passes: road km against SOURCES.md,
+/// ~one location per spacing of road, junctions in range, spacing,
+/// connected test areas, consistent successors.
+fn check_real(g: &LocationGraph, road_km: f64, junctions: std::ops::RangeInclusive<usize>) {
+    let km = g.stats.road_km;
+    assert!((km - road_km).abs() < road_km * 0.01 + 0.1, "{km} km");
+    let per_km = g.locations.len() as f64 / km;
+    assert!(
+        (90.0..=102.0).contains(&per_km),
+        "{per_km} locations per km"
+    );
+    assert!(
+        junctions.contains(&g.stats.junctions),
+        "{}",
+        g.stats.junctions
+    );
+    let n = check_spacing(g, GraphConfig::default().spacing_m);
+    assert!(n > g.locations.len() / 2, "only {n} pairs checked");
+    check_areas_connected(g);
+    check_successors(g);
+}
+
 #[test]
 fn helsinki_graph() {
     let Some(pbf) = osm_common::helsinki() else {
         return;
     };
     let g = graph_of(&pbf, "pipelines/helsinki.toml");
-    // SOURCES.md: 32.7 km of drivable road, 280 drivable junctions.
-    assert!(
-        (g.stats.road_km - 32.7).abs() < 0.5,
-        "{} km",
-        g.stats.road_km
-    );
-    let per_km = g.locations.len() as f64 / g.stats.road_km;
-    assert!(
-        (90.0..=102.0).contains(&per_km),
-        "{per_km} locations per km"
-    );
-    assert!(
-        (250..=300).contains(&g.stats.junctions),
-        "{}",
-        g.stats.junctions
-    );
-    assert_eq!(
-        g.stats.ways_clipped, 65,
-        "SOURCES.md: 65 drivable ways clipped"
-    );
-    let n = check_spacing(&g, GraphConfig::default().spacing_m);
-    assert!(n > g.locations.len() / 2, "only {n} pairs checked");
+    // SOURCES.md: 32.7 km of drivable road, 280 drivable junctions, 65
+    // drivable ways clipped.
+    check_real(&g, 32.7, 250..=300);
+    assert_eq!(g.stats.ways_clipped, 65);
     assert_eq!(g.areas[0].locations, 800);
-    check_areas_connected(&g);
-    check_successors(&g);
 }
 
 #[test]
@@ -145,33 +147,13 @@ fn manhattan_midtown_graph() {
     let Some(dir) = osm_common::shared_osm() else {
         return;
     };
-    let g = graph_of(
-        &dir.join("manhattan_midtown.osm.pbf"),
-        "pipelines/manhattan.toml",
-    );
+    let pbf = dir.join("manhattan_midtown.osm.pbf");
+    let g = graph_of(&pbf, "pipelines/manhattan.toml");
     // SOURCES.md: 192.1 km of drivable road, 1147 drivable junctions.
-    assert!(
-        (g.stats.road_km - 192.1).abs() < 2.0,
-        "{} km",
-        g.stats.road_km
-    );
-    let per_km = g.locations.len() as f64 / g.stats.road_km;
-    assert!(
-        (90.0..=102.0).contains(&per_km),
-        "{per_km} locations per km"
-    );
-    assert!(
-        (1050..=1200).contains(&g.stats.junctions),
-        "{}",
-        g.stats.junctions
-    );
-    let n = check_spacing(&g, 10.0);
-    assert!(n > g.locations.len() / 2, "only {n} pairs checked");
+    check_real(&g, 192.1, 1050..=1200);
     // The Union Square centre lies ~150 m south of the extract: it still works.
     let a = &g.areas[0];
     assert_eq!((a.name.as_str(), a.locations), ("unionsquare", 5000));
     assert!(a.seed_distance_m < 300.0, "{}", a.seed_distance_m);
     assert!((0.5..5.0).contains(&a.km2), "{} km²", a.km2);
-    check_areas_connected(&g);
-    check_successors(&g);
 }
