@@ -70,9 +70,10 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     let mut trees: Vec<NodeRec> = Vec::new();
     let mut rels: Vec<RelRec> = Vec::new();
     let mut locs: Vec<WayLoc> = Vec::new();
+    let mut rel_ids: Vec<i64> = Vec::new();
     for (bi, b) in blocks.iter_mut().enumerate() {
-        stats.elements_decoded += b.nodes.len() as u64 + b.ways.len() as u64 + b.relations_seen;
-        stats.relations += b.relations_seen;
+        stats.elements_decoded += (b.nodes.len() + b.ways.len() + b.relation_ids.len()) as u64;
+        rel_ids.append(&mut b.relation_ids);
         all_nodes.append(&mut b.nodes);
         trees.append(&mut b.trees);
         rels.append(&mut b.relations);
@@ -84,6 +85,8 @@ pub fn build(mut blocks: Vec<Block>, bytes: u64) -> Option<Extract> {
     }
     stats.duplicates += sort_dedup_last(&mut all_nodes, |n| n.id);
     stats.duplicates += sort_dedup_last(&mut locs, |w| w.id);
+    stats.duplicates += sort_dedup_last(&mut rel_ids, |&r| r);
+    stats.relations = rel_ids.len() as u64;
     sort_dedup_last(&mut rels, |r| r.id);
     sort_dedup_last(&mut trees, |t| t.id);
     if all_nodes.is_empty() {
@@ -243,22 +246,16 @@ fn way_features(ways: &Ways, w: WayLoc, member: bool, store: &NodeStore) -> WayO
     if !used {
         return out;
     }
-    if let Some(r) = feat.road {
+    if let Some(r) = &feat.road {
         out.drivable = r.class.is_drivable();
         out.roads = runs
             .iter()
             .filter(|run| run.len() >= 2)
             .map(|run| Road {
                 way_id: w.id,
-                class: r.class,
-                oneway: r.oneway,
-                tunnel: r.tunnel,
-                bridge: r.bridge,
-                layer: r.layer,
-                width_m: r.width_m,
-                lanes: r.lanes,
                 node_ids: run.iter().map(|&(id, _)| id).collect(),
                 line: line(run, store),
+                ..(**r).clone()
             })
             .collect();
     }
@@ -443,6 +440,9 @@ mod tests {
     use crate::osm::tags::Tags;
     use geo::Area as _;
 
+    /// A hand-made way: id, refs, tags.
+    type WaySpec<'a> = (i64, &'a [i64], &'a [(&'a str, &'a str)]);
+
     fn node(id: i64, lat: f64, lon: f64) -> NodeRec {
         NodeRec {
             id,
@@ -453,11 +453,7 @@ mod tests {
 
     /// A hand-made extract: a header with a 0.01° box at (10°N, 20°E), the
     /// given nodes, and ways as (id, refs, tags).
-    fn extract(
-        nodes: Vec<NodeRec>,
-        ways: &[(i64, &[i64], &[(&str, &str)])],
-        rels: Vec<RelRec>,
-    ) -> Extract {
+    fn extract(nodes: Vec<NodeRec>, ways: &[WaySpec], rels: Vec<RelRec>) -> Extract {
         let header = Block {
             index: 0,
             header_bbox: Some([10.0, 20.0, 10.01, 20.01]),
@@ -528,7 +524,7 @@ mod tests {
         let mut nodes = square(10, 10.002, 20.002, 0.004);
         nodes.extend(square(20, 10.003, 20.003, 0.001));
         let none: &[(&str, &str)] = &[];
-        let ways: &[(i64, &[i64], &[(&str, &str)])] = &[
+        let ways: &[WaySpec] = &[
             (1, &[10, 11, 12], none),
             (2, &[10, 13, 12], none),
             (3, &[20, 21, 22, 23, 20], none),
