@@ -2,5 +2,10 @@
 //! panoramas or from the synthetic street-view renderer.
 
 pub mod config;
+pub mod crop;
+pub mod fixture;
+pub mod random;
+pub mod synth;
 
 pub use config::ViewConfig;
+pub use crop::{CropSpec, Cropper, FourImage, Jitter, View, four_image};
