@@ -30,6 +30,8 @@ pub enum Command {
     Graph(crate::graph::cmd::GraphArgs),
     /// Read an OSM extract and print a summary of its features (inspection).
     Osm(crate::osm::cmd::OsmArgs),
+    /// Render or import the ground-level panoramas (views-*.parquet), or preview them.
+    Views(crate::views::cmd::ViewsArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -50,6 +52,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Graph(a) => crate::graph::cmd::run(a),
         Command::Osm(a) => crate::osm::cmd::run(a),
+        Command::Views(a) => crate::views::cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
