@@ -54,7 +54,7 @@ pub fn write_preview(
     let records = read_records(dir, &ids)?;
     let tiles = read_tiles(dir, &ids, locations)?;
     let s = spec.view_px;
-    let width = 4 * s + GAP + 2 * s + 2 * GAP;
+    let width = 6 * s + 4 * GAP;
     let height = (s + GAP) * records.len().max(1) as u32 + GAP;
     let mut sheet = RgbImage::from_pixel(width, height, BACKGROUND);
     for (row, r) in records.iter().enumerate() {
