@@ -44,7 +44,7 @@ pub fn write_preview(
     spec: CropSpec,
     png: &Path,
 ) -> Result<Preview, ViewsError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7072_6576_6965_77);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0070_7265_7669_6577);
     let n = n.min(locations.len());
     let mut ids: Vec<u32> = rand::seq::index::sample(&mut rng, locations.len(), n)
         .into_iter()

@@ -94,11 +94,11 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
         filled.iter_mut().for_each(|f| *f = false);
         cast_column(scene, camera, dir, &tan_row, &shade, &mut col, &mut filled);
         fill_open_rows(scene, camera, dir, &tan_row, &shade, &mut col, &filled);
-        for r in 0..h {
+        for (r, rgb) in col.iter().enumerate() {
             let o = (r * w + c) * 3;
             let n = shade.noise(r * w + c);
             for k in 0..3 {
-                img[o + k] = (col[r][k] * look.exposure * look.tint[k] + n).clamp(0.0, 255.0) as u8;
+                img[o + k] = (rgb[k] * look.exposure * look.tint[k] + n).clamp(0.0, 255.0) as u8;
             }
         }
     }

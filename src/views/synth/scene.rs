@@ -118,6 +118,9 @@ const MAX_CELLS: usize = 50_000_000;
 /// Ground beyond the outermost road or building that is still drawn, metres.
 pub const MARGIN_M: f64 = 150.0;
 
+/// Half the carriageway width below which no vehicles are parked, metres.
+const MIN_PARKING_HALF_WIDTH_M: f64 = 3.9;
+
 /// Stream tags of [`item_rng`], one per kind of seeded choice.
 const STREAM_BUILDING: u64 = 1;
 const STREAM_TREE: u64 = 2;
@@ -306,6 +309,11 @@ impl Scene {
                 continue;
             }
             let half = road_width_m(r.class, r.width_m, r.lanes) / 2.0;
+            // Only streets wide enough to park on and still drive down the
+            // middle, where the camera is.
+            if half < MIN_PARKING_HALF_WIDTH_M {
+                continue;
+            }
             let mut rng = item_rng(
                 seed,
                 STREAM_VEHICLE,
@@ -330,7 +338,7 @@ impl Scene {
                         } else {
                             (4.5, 1.8, 1.5)
                         };
-                        let off = side * (half - w / 2.0 - 0.2).max(0.5);
+                        let off = side * (half - w / 2.0 - 0.2);
                         let c = [
                             seg.start.x + u[0] * t + n[0] * off,
                             seg.start.y + u[1] * t + n[1] * off,
@@ -385,7 +393,8 @@ pub fn road_width_m(class: RoadClass, width: Option<f32>, lanes: Option<u8>) -> 
         RoadClass::Primary => 12.0,
         RoadClass::Secondary => 10.0,
         RoadClass::Tertiary => 8.0,
-        RoadClass::Residential | RoadClass::Unclassified | RoadClass::LivingStreet => 6.5,
+        RoadClass::Residential | RoadClass::Unclassified => 8.0,
+        RoadClass::LivingStreet => 6.0,
         RoadClass::Service => 4.0,
         RoadClass::Pedestrian => 5.0,
         RoadClass::Path => 2.0,
