@@ -18,7 +18,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::crop::{CropSpec, Jitter};
 use super::error::ViewsError;
-use super::table::read_records;
+use super::table::{column, read_records, shards_holding};
 use crate::graph::{Direction, Location};
 use crate::projection::heading_change_deg;
 
@@ -105,27 +105,12 @@ fn read_tiles(
     };
     // Best (smallest heading difference) tile per location and scale.
     let mut best: HashMap<(u32, usize), (f64, Vec<u8>)> = HashMap::new();
-    for s in &m.shards {
-        if !ids
-            .iter()
-            .any(|&i| (s.first_location..s.end_location).contains(&i))
-        {
-            continue;
-        }
-        let path = dir.join(&s.file);
+    for path in shards_holding(dir, &m, ids) {
         for b in crate::store::read_parquet(&path)? {
-            let loc = b
-                .column_by_name("location_id")
-                .and_then(|c| c.as_any().downcast_ref::<UInt32Array>());
-            let scale = b
-                .column_by_name("scale")
-                .and_then(|c| c.as_any().downcast_ref::<StringArray>());
-            let heading = b
-                .column_by_name("heading_deg")
-                .and_then(|c| c.as_any().downcast_ref::<Float32Array>());
-            let png = b
-                .column_by_name("png")
-                .and_then(|c| c.as_any().downcast_ref::<BinaryArray>());
+            let loc = column::<UInt32Array>(&b, "location_id");
+            let scale = column::<StringArray>(&b, "scale");
+            let heading = column::<Float32Array>(&b, "heading_deg");
+            let png = column::<BinaryArray>(&b, "png");
             let (Some(loc), Some(scale), Some(png)) = (loc, scale, png) else {
                 return Err(ViewsError::BadTable {
                     path,

@@ -16,7 +16,7 @@ use arrow::array::{Array, StringArray, UInt32Array};
 use image::RgbImage;
 
 use super::error::ViewsError;
-use super::table::encode_jpeg;
+use super::table::{column, encode_jpeg};
 use crate::store::{StoreError, read_parquet};
 
 /// The file name of the pano list, in the output directory.
@@ -31,12 +31,8 @@ pub fn read_pano_ids(path: &Path, n_locations: usize) -> Result<Vec<String>, Vie
     };
     let mut ids: Vec<Option<String>> = vec![None; n_locations];
     for batch in read_parquet(path)? {
-        let loc = batch
-            .column_by_name("location_id")
-            .and_then(|c| c.as_any().downcast_ref::<UInt32Array>());
-        let pano = batch
-            .column_by_name("pano_id")
-            .and_then(|c| c.as_any().downcast_ref::<StringArray>());
+        let loc = column::<UInt32Array>(&batch, "location_id");
+        let pano = column::<StringArray>(&batch, "pano_id");
         let (Some(loc), Some(pano)) = (loc, pano) else {
             return Err(bad(
                 "expected columns `location_id` (u32) and `pano_id` (utf8); rebuild it with `yah graph --streetlearn DIR`".into(),

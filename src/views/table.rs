@@ -17,7 +17,7 @@
 //! original bytes). [`ViewRecord::four_image`] crops any direction and
 //! jitter from it.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use arrow::array::{Array, ArrayRef, BinaryArray, Float32Array, StringArray, UInt32Array};
@@ -126,21 +126,13 @@ pub fn batch_to_records(batch: &RecordBatch, path: &Path) -> Result<Vec<ViewReco
         path: path.to_path_buf(),
         message: format!("column `{what}` is missing or has the wrong type; rerun `yah views`"),
     };
-    macro_rules! column {
-        ($name:literal, $ty:ty) => {
-            batch
-                .column_by_name($name)
-                .and_then(|c| c.as_any().downcast_ref::<$ty>())
-                .ok_or_else(|| bad($name))?
-        };
-    }
-    let id = column!("location_id", UInt32Array);
-    let source = column!("source", StringArray);
-    let pano = column!("pano_id", StringArray);
-    let heading = column!("heading_deg", Float32Array);
-    let w = column!("pano_width", UInt32Array);
-    let h = column!("pano_height", UInt32Array);
-    let jpeg = column!("pano_jpeg", BinaryArray);
+    let id = column::<UInt32Array>(batch, "location_id").ok_or_else(|| bad("location_id"))?;
+    let source = column::<StringArray>(batch, "source").ok_or_else(|| bad("source"))?;
+    let pano = column::<StringArray>(batch, "pano_id").ok_or_else(|| bad("pano_id"))?;
+    let heading = column::<Float32Array>(batch, "heading_deg").ok_or_else(|| bad("heading_deg"))?;
+    let w = column::<UInt32Array>(batch, "pano_width").ok_or_else(|| bad("pano_width"))?;
+    let h = column::<UInt32Array>(batch, "pano_height").ok_or_else(|| bad("pano_height"))?;
+    let jpeg = column::<BinaryArray>(batch, "pano_jpeg").ok_or_else(|| bad("pano_jpeg"))?;
     Ok((0..batch.num_rows())
         .map(|i| ViewRecord {
             location_id: id.value(i),
@@ -160,14 +152,7 @@ pub fn batch_to_records(batch: &RecordBatch, path: &Path) -> Result<Vec<ViewReco
 pub fn read_records(dir: &Path, ids: &[u32]) -> Result<Vec<ViewRecord>, ViewsError> {
     let m = crate::shards::verify(dir, KIND)?;
     let mut out = Vec::new();
-    for s in &m.shards {
-        if !ids
-            .iter()
-            .any(|&i| (s.first_location..s.end_location).contains(&i))
-        {
-            continue;
-        }
-        let path = dir.join(&s.file);
+    for path in shards_holding(dir, &m, ids) {
         for b in crate::store::read_parquet(&path)? {
             out.extend(
                 batch_to_records(&b, &path)?
@@ -178,4 +163,23 @@ pub fn read_records(dir: &Path, ids: &[u32]) -> Result<Vec<ViewRecord>, ViewsErr
     }
     out.sort_by_key(|r| r.location_id);
     Ok(out)
+}
+
+/// The files of the shards of `m` (in `dir`) that hold any of `ids`.
+pub fn shards_holding(dir: &Path, m: &crate::shards::Manifest, ids: &[u32]) -> Vec<PathBuf> {
+    m.shards
+        .iter()
+        .filter(|s| {
+            ids.iter()
+                .any(|&i| (s.first_location..s.end_location).contains(&i))
+        })
+        .map(|s| dir.join(&s.file))
+        .collect()
+}
+
+/// The column `name` of `batch` as an array of type `T`, if it is one.
+pub fn column<'a, T: Array + 'static>(batch: &'a RecordBatch, name: &str) -> Option<&'a T> {
+    batch
+        .column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
 }
