@@ -38,6 +38,8 @@ pub enum Command {
     Tile(crate::render::cmd::TileArgs),
     /// Render every location's tiles at every scale into Parquet shards.
     Tiles(crate::render::cmd::TilesArgs),
+    /// Render or import the ground-level panoramas (views-*.parquet), or preview them.
+    Views(crate::views::cmd::ViewsArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -62,6 +64,7 @@ pub fn main() -> ExitCode {
         Command::Eval(a) => crate::eval::cmd::run(a),
         Command::Tile(a) => crate::render::cmd::run_tile(a),
         Command::Tiles(a) => crate::render::cmd::run_tiles(a),
+        Command::Views(a) => crate::views::cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
