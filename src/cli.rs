@@ -28,6 +28,10 @@ pub struct Cli {
 pub enum Command {
     /// Build the road location graph of an OSM extract (locations.parquet, edges.parquet).
     Graph(crate::graph::cmd::GraphArgs),
+    /// Train the image/map embedding (checkpoints, metrics, loss curve).
+    Train(crate::train::cmd::TrainArgs),
+    /// Write 16-D descriptors of every location's tiles and 4-images to Parquet.
+    Embed(crate::train::cmd::EmbedArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -47,6 +51,8 @@ pub fn main() -> ExitCode {
         .init();
     let result = match cli.command {
         Command::Graph(a) => crate::graph::cmd::run(a),
+        Command::Train(a) => crate::train::cmd::run_train(a),
+        Command::Embed(a) => crate::train::cmd::run_embed(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

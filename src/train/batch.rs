@@ -1,0 +1,164 @@
+//! Batches of N_B locations × K augmentations, prepared ahead of the
+//! training step on rayon threads and handed over through a bounded channel.
+//!
+//! Every augmentation draws from its own ChaCha stream seeded by (run seed,
+//! epoch, batch, slot), so the batches are the same whatever the thread
+//! count or timing, and a resumed run sees exactly the batches it would
+//! have seen.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::TrainError;
+use super::augment::{AugmentSpec, augment};
+use super::data::PairSource;
+
+/// One batch, as flat CHW floats ready for `Tensor::from_slice`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Batch {
+    /// `[n, 3, s, s]`.
+    pub tiles: Vec<f32>,
+    /// `[n, 4, 3, s, s]`.
+    pub views: Vec<f32>,
+    /// `[n]`: the location (source index) of each row.
+    pub labels: Vec<i64>,
+    /// Input side s.
+    pub side: u32,
+}
+
+impl Batch {
+    /// Rows (N_B × K).
+    pub fn len(&self) -> usize {
+        self.labels.len()
+    }
+    /// Whether it has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.labels.is_empty()
+    }
+}
+
+/// Mixes integers into one seed (splitmix64 steps).
+pub fn mix_seed(parts: &[u64]) -> u64 {
+    let mut z = 0x9E37_79B9_7F4A_7C15u64;
+    for &p in parts {
+        z ^= p
+            .wrapping_add(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(z << 6)
+            .wrapping_add(z >> 2);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+    }
+    z
+}
+
+/// The batches of one epoch: the training locations shuffled by (seed,
+/// epoch), cut into groups of `per_batch`; a short last group is dropped
+/// (a batch needs at least two locations to have negatives).
+pub fn epoch_plan(train: &[usize], per_batch: usize, seed: u64, epoch: usize) -> Vec<Vec<usize>> {
+    let mut ids = train.to_vec();
+    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(mix_seed(&[
+        seed,
+        epoch as u64,
+    ])));
+    ids.chunks_exact(per_batch.max(2))
+        .map(|c| c.to_vec())
+        .collect()
+}
+
+/// Decodes and augments one batch (in parallel over its N_B × K slots).
+pub fn make_batch(
+    source: &dyn PairSource,
+    locations: &[usize],
+    k: usize,
+    spec: &AugmentSpec,
+    seed: u64,
+) -> Result<Batch, TrainError> {
+    let slots: Vec<(usize, usize)> = locations
+        .iter()
+        .flat_map(|&l| (0..k).map(move |j| (l, j)))
+        .collect();
+    let samples: Vec<_> = locations
+        .par_iter()
+        .map(|&l| source.pair(l))
+        .collect::<Result<Vec<_>, _>>()?;
+    let augmented: Vec<_> = slots
+        .par_iter()
+        .enumerate()
+        .map(|(slot, &(_, _))| {
+            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[seed, slot as u64]));
+            augment(&samples[slot / k], spec, &mut rng)
+        })
+        .collect();
+    let mut batch = Batch {
+        tiles: Vec::with_capacity(augmented.len() * augmented[0].tile.len()),
+        views: Vec::with_capacity(augmented.len() * augmented[0].views.len()),
+        labels: slots.iter().map(|&(l, _)| l as i64).collect(),
+        side: spec.input_px,
+    };
+    for s in augmented {
+        batch.tiles.extend_from_slice(&s.tile);
+        batch.views.extend_from_slice(&s.views);
+    }
+    Ok(batch)
+}
+
+/// A background producer of batches: a thread walks the plan, builds each
+/// batch with [`make_batch`] (on the rayon pool) and blocks once `ahead`
+/// batches wait unconsumed.
+#[derive(Debug)]
+pub struct Loader {
+    rx: Receiver<Result<Batch, TrainError>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Loader {
+    /// Starts producing the batches of `plan` (each: its locations and its
+    /// seed), with `k` augmentations per location.
+    pub fn spawn(
+        source: Arc<dyn PairSource>,
+        plan: Vec<(Vec<usize>, u64)>,
+        k: usize,
+        spec: AugmentSpec,
+        ahead: usize,
+    ) -> Self {
+        let (tx, rx): (SyncSender<_>, _) = sync_channel(ahead.max(1));
+        let handle = std::thread::spawn(move || {
+            for (locations, seed) in plan {
+                let b = make_batch(source.as_ref(), &locations, k, &spec, seed);
+                let failed = b.is_err();
+                if tx.send(b).is_err() || failed {
+                    return; // the consumer stopped, or we reported an error
+                }
+            }
+        });
+        Loader {
+            rx,
+            handle: Some(handle),
+        }
+    }
+}
+
+impl Iterator for Loader {
+    type Item = Result<Batch, TrainError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        self.rx.recv().ok()
+    }
+}
+
+impl Drop for Loader {
+    fn drop(&mut self) {
+        // Drain so a producer blocked on a full channel can finish.
+        while self.rx.try_recv().is_ok() {}
+        if let Some(h) = self.handle.take() {
+            drop(std::mem::replace(&mut self.rx, sync_channel(1).1));
+            let _ = h.join();
+        }
+    }
+}

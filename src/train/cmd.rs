@@ -1,0 +1,192 @@
+//! `yah train` and `yah embed`: the command-line face of the train stage.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Args;
+
+use super::data::PairSource;
+use super::synthetic::SyntheticSource;
+use super::{TrainConfig, checkpoint, descriptors, model, parse_device};
+
+/// Where training data comes from.
+#[derive(Debug, Args)]
+pub struct SourceArgs {
+    /// Pipeline file (TOML); flags below override its `[train]` values.
+    #[arg(long)]
+    pub pipeline: Option<PathBuf>,
+    /// Use N procedurally drawn locations instead of the dataset shards
+    /// (a demo and a self-check: geometry decides what the views show).
+    #[arg(long, value_name = "N")]
+    pub synthetic: Option<usize>,
+    /// Preset: `paper` or `tiny`.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Device: `cpu`, `cuda` or `cuda:N`.
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Seed (default: the pipeline's `[dataset] seed`, else 42).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// libtorch threads (0: libtorch's default).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Arguments of `yah train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The data, preset and device.
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Output directory (default: `<dataset out>/train`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Total epochs.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Epochs of linear learning-rate decay at the end.
+    #[arg(long)]
+    pub decay_epochs: Option<usize>,
+    /// Learning rate.
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Continue from `<out>/last.safetensors`.
+    #[arg(long)]
+    pub resume: bool,
+    /// ImageNet ResNet18 weights (safetensors, torchvision names) for the tile trunk.
+    #[arg(long)]
+    pub tile_weights: Option<PathBuf>,
+    /// Places365 ResNet50 weights (safetensors, torchvision names) for the image trunk.
+    #[arg(long)]
+    pub image_weights: Option<PathBuf>,
+}
+
+/// Arguments of `yah embed`.
+#[derive(Debug, Args)]
+pub struct EmbedArgs {
+    /// The data, preset and device.
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// The trained model (a yah checkpoint, e.g. `<train out>/model.safetensors`).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Output Parquet file (default: `<dataset out>/descriptors.parquet`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+struct Resolved {
+    cfg: TrainConfig,
+    seed: u64,
+    out_dir: PathBuf,
+    source: Arc<dyn PairSource>,
+}
+
+fn resolve(a: &SourceArgs) -> anyhow::Result<Resolved> {
+    let pipeline = match &a.pipeline {
+        Some(p) => Some(crate::pipeline::Pipeline::load(p)?),
+        None => None,
+    };
+    let mut cfg = pipeline
+        .as_ref()
+        .map(|p| p.train.clone())
+        .unwrap_or_default();
+    if let Some(p) = &a.preset {
+        cfg.preset = p.clone();
+    }
+    if let Some(d) = &a.device {
+        cfg.device = d.clone();
+    }
+    if let Some(t) = a.threads {
+        cfg.threads = t;
+    }
+    let seed = a
+        .seed
+        .or(pipeline.as_ref().map(|p| p.dataset.seed))
+        .unwrap_or(42);
+    let out_dir = pipeline
+        .as_ref()
+        .map_or(PathBuf::from("out"), |p| p.dataset.out.clone());
+    let source: Arc<dyn PairSource> = match a.synthetic {
+        Some(n) => Arc::new(SyntheticSource::new(n, seed, 256, 128)),
+        None => anyhow::bail!(
+            "reading the dataset shards into training is not wired yet (the shard reader lands with the shards stage); run with --synthetic N to train on procedural locations"
+        ),
+    };
+    Ok(Resolved {
+        cfg,
+        seed,
+        out_dir,
+        source,
+    })
+}
+
+/// Runs `yah train`.
+pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
+    let mut r = resolve(&a.source)?;
+    if a.epochs.is_some() {
+        r.cfg.epochs = a.epochs;
+    }
+    if a.decay_epochs.is_some() {
+        r.cfg.decay_epochs = a.decay_epochs;
+    }
+    if a.lr.is_some() {
+        r.cfg.lr = a.lr;
+    }
+    if a.tile_weights.is_some() {
+        r.cfg.tile_weights = a.tile_weights;
+    }
+    if a.image_weights.is_some() {
+        r.cfg.image_weights = a.image_weights;
+    }
+    let out = a.out.unwrap_or_else(|| r.out_dir.join("train"));
+    let s = super::train(r.source, &r.cfg, r.seed, &out, a.resume).context("yah train")?;
+    let last = s.val.last();
+    if crate::progress::verbosity() >= 0 {
+        println!(
+            "trained {} steps: mean loss {:.4} (first epoch) -> {:.4} (last epoch); held-out top-1% recall {} (chance {}); model {}",
+            s.steps,
+            s.first_epoch_loss,
+            s.last_epoch_loss,
+            last.map_or("n/a".into(), |v| format!("{:.3}", v.recall_top1pct)),
+            last.map_or("n/a".into(), |v| format!("{:.3}", v.chance)),
+            s.model.display()
+        );
+    }
+    Ok(())
+}
+
+/// Runs `yah embed`.
+pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
+    let r = resolve(&a.source)?;
+    let device = parse_device(&r.cfg.device)?;
+    if r.cfg.threads > 0 {
+        tch::set_num_threads(r.cfg.threads as i32);
+    }
+    let spec = model::ModelSpec::preset(&r.cfg.preset)?;
+    let vs = tch::nn::VarStore::new(device);
+    let net = model::Embedder::new(&vs.root(), spec);
+    checkpoint::load_model(&a.model, &vs).with_context(|| {
+        format!(
+            "loading {} as a `{}` model (pass --preset if it is another)",
+            a.model.display(),
+            r.cfg.preset
+        )
+    })?;
+    let bar = crate::progress::bar(r.source.len() as u64, "embed");
+    let rows = descriptors::embed_all(&net, r.source.as_ref(), device, 32, &bar)?;
+    bar.finish_and_clear();
+    let ids: Vec<u64> = (0..r.source.len())
+        .map(|i| r.source.location_id(i))
+        .collect();
+    let out = a
+        .out
+        .unwrap_or_else(|| r.out_dir.join("descriptors.parquet"));
+    descriptors::write_parquet(&out, &ids, &rows, &r.cfg.preset)?;
+    if crate::progress::verbosity() >= 0 {
+        println!("{} locations -> {}", rows.len(), out.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,137 @@
+//! Augmentation keeps tile and 4-image geometrically matched: turning or
+//! mirroring both equals rendering the turned or mirrored world.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use yah::train::augment::{AugmentSpec, Draw, Orientation, augment, geometric, plain};
+use yah::train::batch::{epoch_plan, make_batch};
+use yah::train::synthetic::{Scene, SyntheticSource};
+
+/// Moves a world point the way `o` moves tile content: mirror x first,
+/// then quarter turns counter-clockwise.
+fn world(o: Orientation) -> impl Fn((i32, i32)) -> (i32, i32) {
+    move |(mut x, mut y)| {
+        if o.mirror {
+            x = -x;
+        }
+        for _ in 0..o.quarter_turns {
+            (x, y) = (-y, x);
+        }
+        (x, y)
+    }
+}
+
+fn all_orientations() -> Vec<Orientation> {
+    (0..4)
+        .flat_map(|q| {
+            [false, true].map(|mirror| Orientation {
+                quarter_turns: q,
+                mirror,
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn turned_or_mirrored_pair_equals_the_turned_or_mirrored_world() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..5 {
+        let scene = Scene::random(&mut rng);
+        for o in all_orientations() {
+            let moved = scene.transformed(world(o));
+            for zoom in [1, 2] {
+                assert_eq!(
+                    o.tile(&scene.tile(256, zoom)),
+                    moved.tile(256, zoom),
+                    "tile, {o:?}, zoom {zoom}"
+                );
+            }
+            assert_eq!(o.views(&scene.views(128)), moved.views(128), "views, {o:?}");
+        }
+    }
+}
+
+#[test]
+fn reverse_direction_is_views_b_r_l_f() {
+    let scene = Scene::random(&mut ChaCha8Rng::seed_from_u64(5));
+    let v = scene.views(32);
+    let r = Orientation::REVERSE.views(&v);
+    assert_eq!(r, [v[3].clone(), v[2].clone(), v[1].clone(), v[0].clone()]);
+    // And a quarter turn cycles (F, L, R, B) -> (R, F, B, L).
+    let q = Orientation {
+        quarter_turns: 1,
+        mirror: false,
+    }
+    .views(&v);
+    assert_eq!(q, [v[2].clone(), v[0].clone(), v[3].clone(), v[1].clone()]);
+}
+
+#[test]
+fn full_crop_without_jitter_is_the_plain_turned_pair() {
+    let scene = Scene::random(&mut ChaCha8Rng::seed_from_u64(9));
+    let pair = scene.pair(256, 128);
+    for o in all_orientations() {
+        let d = Draw {
+            scale: 1,
+            crop: 1.0,
+            orientation: o,
+            jitter: [(1.0, 0.0, 0.0); 4],
+        };
+        let (tile, views) = geometric(&pair, &d, 64);
+        let p = plain(&pair, 1, o, 64);
+        let (want_tile, want_views) = (
+            yah_chw(&tile),
+            views.iter().flat_map(yah_chw).collect::<Vec<_>>(),
+        );
+        assert_eq!(p.tile, want_tile);
+        assert_eq!(p.views, want_views);
+    }
+}
+
+fn yah_chw(img: &image::RgbImage) -> Vec<f32> {
+    let n = (img.width() * img.height()) as usize;
+    let mut out = vec![0.0; 3 * n];
+    for (i, p) in img.pixels().enumerate() {
+        for c in 0..3 {
+            out[c * n + i] = p[c] as f32 / 127.5 - 1.0;
+        }
+    }
+    out
+}
+
+#[test]
+fn augmentation_is_seeded_and_normalised() {
+    let pair = Scene::random(&mut ChaCha8Rng::seed_from_u64(1)).pair(256, 128);
+    let spec = AugmentSpec {
+        input_px: 64,
+        erase_p: 0.75,
+    };
+    let a = augment(&pair, &spec, &mut ChaCha8Rng::seed_from_u64(4));
+    let b = augment(&pair, &spec, &mut ChaCha8Rng::seed_from_u64(4));
+    assert_eq!(a, b);
+    assert_eq!(a.tile.len(), 3 * 64 * 64);
+    assert_eq!(a.views.len(), 4 * 3 * 64 * 64);
+    assert!(
+        a.tile
+            .iter()
+            .chain(&a.views)
+            .all(|v| (-1.0..=1.0).contains(v))
+    );
+}
+
+#[test]
+fn batches_are_reproducible_and_labelled_by_location() {
+    let src = SyntheticSource::new(30, 2, 128, 64);
+    let plan = epoch_plan(&(0..30).collect::<Vec<_>>(), 10, 8, 0);
+    assert_eq!(plan.len(), 3);
+    let spec = AugmentSpec {
+        input_px: 32,
+        erase_p: 0.75,
+    };
+    let a = make_batch(&src, &plan[0], 5, &spec, 99).unwrap();
+    let b = make_batch(&src, &plan[0], 5, &spec, 99).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.len(), 50);
+    let want: Vec<i64> = plan[0].iter().flat_map(|&l| [l as i64; 5]).collect();
+    assert_eq!(a.labels, want);
+}
