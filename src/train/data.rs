@@ -6,6 +6,15 @@
 //! 4-image (views F, L, R, B relative to the heading; RGB, 128×128 in the
 //! paper). Sizes are not fixed: tiles are centre-cropped and resized, views
 //! resized, to the model's input side.
+//!
+//! Plugging in the dataset shards (for the integrator): implement
+//! [`PairSource`] for a shard reader whose `pair(i)` reads row `i`'s two
+//! tile images and four view images (e.g. PNG bytes decoded with
+//! `image::load_from_memory(..)?.to_rgb8()`), and whose `location_id(i)`
+//! returns the graph's location id. Then construct it in `resolve` in
+//! `train/cmd.rs` where the `--synthetic` branch is chosen. Decoding
+//! happens inside `pair`, on the loader's rayon threads; a panorama source
+//! crops its four views (at headings 0°, −90°, +90°, 180°) inside `pair`.
 
 use image::RgbImage;
 

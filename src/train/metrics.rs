@@ -52,35 +52,50 @@ pub fn write_steps(path: &Path, rows: &[StepRow]) -> Result<(), TrainError> {
     Ok(())
 }
 
-/// Reads the step rows of an earlier run (for `--resume`); unreadable
-/// lines are an error naming the line.
-pub fn read_steps(path: &Path) -> Result<Vec<StepRow>, TrainError> {
+/// Reads the numeric rows of a metrics CSV of an earlier run (for
+/// `--resume`), `width` fields each; a bad line is an error naming it.
+fn read_numeric(path: &Path, width: usize) -> Result<Vec<Vec<f64>>, TrainError> {
     let text = std::fs::read_to_string(path).map_err(|e| crate::store::StoreError::io(path, e))?;
-    let bad = |n: usize| {
-        TrainError::Data(format!(
-            "{}: line {n}: not a metrics row; delete the file to start afresh",
-            path.display()
-        ))
-    };
     text.lines()
         .enumerate()
         .skip(1)
         .map(|(n, line)| {
-            let f: Vec<&str> = line.split(',').collect();
-            let num = |i: usize| {
-                f.get(i)
-                    .and_then(|s| s.parse::<f64>().ok())
-                    .ok_or_else(|| bad(n + 1))
-            };
-            Ok(StepRow {
-                step: num(0)? as u64,
-                epoch: num(1)? as usize,
-                loss: num(2)?,
-                lr: num(3)?,
-                samples_per_s: num(4)?,
+            let f: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
+            f.ok().filter(|f| f.len() == width).ok_or_else(|| {
+                TrainError::Data(format!(
+                    "{}: line {}: not a metrics row; delete the file to start afresh",
+                    path.display(),
+                    n + 1
+                ))
             })
         })
         .collect()
+}
+
+/// Reads the step rows of an earlier run.
+pub fn read_steps(path: &Path) -> Result<Vec<StepRow>, TrainError> {
+    Ok(read_numeric(path, 5)?
+        .into_iter()
+        .map(|f| StepRow {
+            step: f[0] as u64,
+            epoch: f[1] as usize,
+            loss: f[2],
+            lr: f[3],
+            samples_per_s: f[4],
+        })
+        .collect())
+}
+
+/// Reads the validation rows of an earlier run.
+pub fn read_val(path: &Path) -> Result<Vec<ValRow>, TrainError> {
+    Ok(read_numeric(path, 3)?
+        .into_iter()
+        .map(|f| ValRow {
+            epoch: f[0] as usize,
+            recall_top1pct: f[1],
+            chance: f[2],
+        })
+        .collect())
 }
 
 /// Writes validation rows as CSV atomically.

@@ -181,56 +181,39 @@ fn block(
     planes: i64,
     stride: i64,
 ) -> (nn::FuncT<'static>, i64) {
-    match kind {
-        BlockKind::Basic => {
-            let c1 = conv(&p / "conv1", c_in, planes, 3, stride);
-            let b1 = bn2d(&p / "bn1", planes);
-            let c2 = conv(&p / "conv2", planes, planes, 3, 1);
-            let b2 = bn2d(&p / "bn2", planes);
-            let down = downsample(&p / "downsample", c_in, planes, stride);
-            let f = nn::func_t(move |xs, train| {
-                let ys = xs
-                    .apply(&c1)
-                    .apply_t(&b1, train)
-                    .relu()
-                    .apply(&c2)
-                    .apply_t(&b2, train);
-                let skip = match &down {
-                    Some(d) => xs.apply_t(d, train),
-                    None => xs.shallow_clone(),
-                };
-                (skip + ys).relu()
-            });
-            (f, planes)
-        }
-        BlockKind::Bottleneck => {
-            let out = planes * 4;
-            let c1 = conv(&p / "conv1", c_in, planes, 1, 1);
-            let b1 = bn2d(&p / "bn1", planes);
-            let c2 = conv(&p / "conv2", planes, planes, 3, stride);
-            let b2 = bn2d(&p / "bn2", planes);
-            let c3 = conv(&p / "conv3", planes, out, 1, 1);
-            let b3 = bn2d(&p / "bn3", out);
-            let down = downsample(&p / "downsample", c_in, out, stride);
-            let f = nn::func_t(move |xs, train| {
-                let ys = xs
-                    .apply(&c1)
-                    .apply_t(&b1, train)
-                    .relu()
-                    .apply(&c2)
-                    .apply_t(&b2, train)
-                    .relu()
-                    .apply(&c3)
-                    .apply_t(&b3, train);
-                let skip = match &down {
-                    Some(d) => xs.apply_t(d, train),
-                    None => xs.shallow_clone(),
-                };
-                (skip + ys).relu()
-            });
-            (f, out)
-        }
-    }
+    let (branch, out) = match kind {
+        BlockKind::Basic => (
+            nn::seq_t()
+                .add(conv(&p / "conv1", c_in, planes, 3, stride))
+                .add(bn2d(&p / "bn1", planes))
+                .add_fn(|xs| xs.relu())
+                .add(conv(&p / "conv2", planes, planes, 3, 1))
+                .add(bn2d(&p / "bn2", planes)),
+            planes,
+        ),
+        BlockKind::Bottleneck => (
+            nn::seq_t()
+                .add(conv(&p / "conv1", c_in, planes, 1, 1))
+                .add(bn2d(&p / "bn1", planes))
+                .add_fn(|xs| xs.relu())
+                .add(conv(&p / "conv2", planes, planes, 3, stride))
+                .add(bn2d(&p / "bn2", planes))
+                .add_fn(|xs| xs.relu())
+                .add(conv(&p / "conv3", planes, planes * 4, 1, 1))
+                .add(bn2d(&p / "bn3", planes * 4)),
+            planes * 4,
+        ),
+    };
+    let down = downsample(&p / "downsample", c_in, out, stride);
+    let f = nn::func_t(move |xs, train| {
+        let ys = xs.apply_t(&branch, train);
+        let skip = match &down {
+            Some(d) => xs.apply_t(d, train),
+            None => xs.shallow_clone(),
+        };
+        (skip + ys).relu()
+    });
+    (f, out)
 }
 
 /// The truncated ResNet trunk plus the added block ("layer5").

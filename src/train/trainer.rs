@@ -220,6 +220,10 @@ pub fn train(
             rows = metrics::read_steps(&metrics_csv)?;
             rows.retain(|r| r.step <= tr.state.step);
         }
+        if val_csv.exists() {
+            val_rows = metrics::read_val(&val_csv)?;
+            val_rows.retain(|r| r.epoch <= tr.state.epochs_done);
+        }
     }
     let epochs = cfg.total_epochs();
     let decay = cfg.decay();

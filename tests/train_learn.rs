@@ -1,0 +1,102 @@
+//! The tiny model learns the synthetic geometry: it overfits 20 locations
+//! to near-perfect retrieval, and a full `train` run lowers the loss and
+//! beats chance on held-out locations (with checkpoints, metrics, resume).
+
+use std::sync::Arc;
+
+use tch::Device;
+use yah::train::augment::AugmentSpec;
+use yah::train::batch::{epoch_plan, make_batch, mix_seed};
+use yah::train::descriptors::{embed_locations, topk_recall};
+use yah::train::model::ModelSpec;
+use yah::train::synthetic::SyntheticSource;
+use yah::train::{TrainConfig, Trainer, train};
+
+#[test]
+fn tiny_model_overfits_twenty_locations() {
+    tch::set_num_threads(1);
+    let src = SyntheticSource::new(20, 21, 128, 64);
+    let cfg = TrainConfig::default();
+    let mut tr = Trainer::new(ModelSpec::tiny(), &cfg, 1, Device::Cpu);
+    let ids: Vec<usize> = (0..20).collect();
+    let spec = AugmentSpec {
+        input_px: 64,
+        erase_p: 0.75,
+    };
+    let (t0, y0) = embed_locations(&tr.model, &src, &ids, Device::Cpu, 32).unwrap();
+    let before = topk_recall(&y0, &t0, 0.05).0; // top-1 of 20
+    let mut first = None;
+    let mut last = 0.0;
+    for epoch in 0..EPOCHS {
+        for (b, locs) in epoch_plan(&ids, 10, 1, epoch).iter().enumerate() {
+            let batch =
+                make_batch(&src, locs, 5, &spec, mix_seed(&[epoch as u64, b as u64])).unwrap();
+            let l = tr.step(&batch, 1e-3).terms.iter().sum::<f64>();
+            first.get_or_insert(l);
+            last = l;
+        }
+    }
+    let (t, y) = embed_locations(&tr.model, &src, &ids, Device::Cpu, 32).unwrap();
+    let (recall, chance) = topk_recall(&y, &t, 0.05);
+    eprintln!(
+        "overfit 20: loss {:.4} -> {last:.4}, top-1 recall {before:.2} -> {recall:.2} (chance {chance:.2})",
+        first.unwrap()
+    );
+    assert!(
+        last < first.unwrap() * 0.5,
+        "loss must fall: {first:?} -> {last}"
+    );
+    assert!(
+        recall >= 0.9,
+        "top-1 recall on the training locations: {recall}"
+    );
+}
+
+const EPOCHS: usize = 30;
+
+#[test]
+fn full_run_learns_beats_chance_on_held_out_and_resumes() {
+    tch::set_num_threads(1);
+    let src = Arc::new(SyntheticSource::new(250, 7, 128, 64));
+    let cfg = TrainConfig {
+        epochs: Some(3),
+        decay_epochs: Some(1),
+        val_fraction: 0.2,
+        ..TrainConfig::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let s = train(src.clone(), &cfg, 3, dir.path(), false).unwrap();
+    let v = s.val.last().unwrap();
+    eprintln!(
+        "held-out: {} steps, loss {:.4} -> {:.4}, top-1% recall {:.3} (chance {:.3})",
+        s.steps, s.first_epoch_loss, s.last_epoch_loss, v.recall_top1pct, v.chance
+    );
+    assert_eq!(s.steps, 3 * 20);
+    assert!(s.last_epoch_loss < s.first_epoch_loss, "loss must fall");
+    assert!(
+        v.recall_top1pct >= 5.0 * v.chance,
+        "held-out recall {} vs chance {}",
+        v.recall_top1pct,
+        v.chance
+    );
+    for f in [
+        "checkpoint-epoch01.safetensors",
+        "checkpoint-epoch03.safetensors",
+        "last.safetensors",
+        "model.safetensors",
+        "metrics.csv",
+        "val.csv",
+        "loss.png",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+    // Resume for one more epoch: steps continue, the metrics keep all rows.
+    let more = TrainConfig {
+        epochs: Some(4),
+        ..cfg
+    };
+    let r = train(src, &more, 3, dir.path(), true).unwrap();
+    assert_eq!(r.steps, 4 * 20);
+    let csv = std::fs::read_to_string(dir.path().join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 80);
+}
