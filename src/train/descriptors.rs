@@ -45,6 +45,9 @@ pub const COLUMNS: [&str; 6] = [
     "image_rev",
 ];
 
+/// Descriptors, one 16-D row each.
+pub type Rows = Vec<[f32; 16]>;
+
 /// One location's six descriptors (see [`COLUMNS`]).
 pub type LocationDescriptors = [[f32; 16]; 6];
 
@@ -62,7 +65,7 @@ pub fn embed_samples(
     model: &Embedder,
     samples: &[Sample],
     device: Device,
-) -> Result<(Vec<[f32; 16]>, Vec<[f32; 16]>), TrainError> {
+) -> Result<(Rows, Rows), TrainError> {
     let s = model.spec.input_px;
     let n = samples.len() as i64;
     let tiles: Vec<f32> = samples
@@ -95,7 +98,7 @@ pub fn embed_locations(
     ids: &[usize],
     device: Device,
     chunk: usize,
-) -> Result<(Vec<[f32; 16]>, Vec<[f32; 16]>), TrainError> {
+) -> Result<(Rows, Rows), TrainError> {
     let px = model.spec.input_px as u32;
     let (mut tiles, mut images) = (Vec::new(), Vec::new());
     for c in ids.chunks(chunk.max(1)) {
