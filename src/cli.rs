@@ -40,6 +40,10 @@ pub enum Command {
     Tiles(crate::render::cmd::TilesArgs),
     /// Render or import the ground-level panoramas (views-*.parquet), or preview them.
     Views(crate::views::cmd::ViewsArgs),
+    /// Train the image/map embedding (checkpoints, metrics, loss curve).
+    Train(crate::train::cmd::TrainArgs),
+    /// Write 16-D descriptors of every location's tiles and 4-images to Parquet.
+    Embed(crate::train::cmd::EmbedArgs),
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
@@ -65,6 +69,8 @@ pub fn main() -> ExitCode {
         Command::Tile(a) => crate::render::cmd::run_tile(a),
         Command::Tiles(a) => crate::render::cmd::run_tiles(a),
         Command::Views(a) => crate::views::cmd::run(a),
+        Command::Train(a) => crate::train::cmd::run_train(a),
+        Command::Embed(a) => crate::train::cmd::run_embed(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -60,6 +60,15 @@ where
     tmp.as_file()
         .sync_all()
         .map_err(|e| StoreError::io(path, e))?;
+    // tempfile creates 0600 files; outputs are data to share, so give them
+    // the usual 0644 before they appear under their final name.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(fs::Permissions::from_mode(0o644))
+            .map_err(|e| StoreError::io(path, e))?;
+    }
     tmp.persist(path)
         .map_err(|e| StoreError::io(path, e.error))?;
     Ok(())
