@@ -17,6 +17,11 @@ pub struct EvalArgs {
     /// Only part of the evaluation.
     #[command(subcommand)]
     pub part: Option<EvalPart>,
+    /// A pipeline file: evaluate every test area of its dataset (exported
+    /// to the golden layout under `<out>/golden/`, routes simulated), with
+    /// the results under `<out>/eval/<area>/`.
+    #[arg(long, conflicts_with = "golden")]
+    pub pipeline: Option<PathBuf>,
     /// A folder in the golden layout.
     #[arg(long)]
     pub golden: Option<PathBuf>,
@@ -59,6 +64,23 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        None if a.pipeline.is_some() => {
+            let path = a.pipeline.expect("checked");
+            let p = crate::pipeline::Pipeline::load(&path)?;
+            let areas = super::dataset::export_areas(&p)
+                .with_context(|| format!("exporting the test areas of {}", path.display()))?;
+            for (name, golden) in areas {
+                let out = a
+                    .out
+                    .clone()
+                    .unwrap_or_else(|| p.dataset.out.join("eval"))
+                    .join(&name);
+                let page = evaluate_area(&golden, &out)?;
+                println!("{name}: report {}", page.display());
+                print_headline(&out.join("summary.json"))?;
+            }
+            Ok(())
+        }
         None => {
             let golden = a
                 .golden
@@ -69,4 +91,21 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// Prints the three headline numbers of an area's `summary.json`: top-1%
+/// recall (S1) and top-1 route accuracy at 10 and 20 locations (ES S1).
+fn print_headline(summary: &std::path::Path) -> anyhow::Result<()> {
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(summary)?)?;
+    let recall = v["embedding"][0]["top1pct"].as_f64().unwrap_or(f64::NAN);
+    let es = v["localisation"]
+        .as_array()
+        .and_then(|rows| rows.iter().find(|r| r["method"] == "es_s1_keep100"));
+    let at = |i: usize| es.and_then(|r| r["top1"][i].as_f64()).unwrap_or(f64::NAN);
+    println!(
+        "  top-1% recall {recall:.1}%   top-1 route accuracy: {:.1}% at 10 locations, {:.1}% at 20",
+        at(1),
+        at(2)
+    );
+    Ok(())
 }

@@ -6,6 +6,7 @@
 
 pub mod cmd;
 pub mod config;
+pub mod dataset;
 pub mod embedding;
 pub mod plots;
 pub mod report;

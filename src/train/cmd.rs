@@ -7,6 +7,7 @@ use anyhow::Context;
 use clap::Args;
 
 use super::data::PairSource;
+use super::shard_source::{ShardSource, Split};
 use super::synthetic::SyntheticSource;
 use super::{TrainConfig, checkpoint, descriptors, model, parse_device};
 
@@ -69,9 +70,9 @@ pub struct EmbedArgs {
     /// The data, preset and device.
     #[command(flatten)]
     pub source: SourceArgs,
-    /// The trained model (a yah checkpoint, e.g. `<train out>/model.safetensors`).
+    /// The trained model (a yah checkpoint; default: `<dataset out>/train/model.safetensors`).
     #[arg(long)]
-    pub model: PathBuf,
+    pub model: Option<PathBuf>,
     /// Output Parquet file (default: `<dataset out>/descriptors.parquet`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -84,7 +85,7 @@ struct Resolved {
     source: Arc<dyn PairSource>,
 }
 
-fn resolve(a: &SourceArgs) -> anyhow::Result<Resolved> {
+fn resolve(a: &SourceArgs, split: Split) -> anyhow::Result<Resolved> {
     let pipeline = match &a.pipeline {
         Some(p) => Some(crate::pipeline::Pipeline::load(p)?),
         None => None,
@@ -109,10 +110,32 @@ fn resolve(a: &SourceArgs) -> anyhow::Result<Resolved> {
     let out_dir = pipeline
         .as_ref()
         .map_or(PathBuf::from("out"), |p| p.dataset.out.clone());
-    let source: Arc<dyn PairSource> = match a.synthetic {
-        Some(n) => Arc::new(SyntheticSource::new(n, seed, 256, 128)),
-        None => anyhow::bail!(
-            "reading the dataset shards into training is not wired yet (the shard reader lands with the shards stage); run with --synthetic N to train on procedural locations"
+    let source: Arc<dyn PairSource> = match (a.synthetic, &pipeline) {
+        (Some(n), _) => Arc::new(SyntheticSource::new(n, seed, 256, 128)),
+        (None, Some(p)) => {
+            let dir = &p.dataset.out;
+            let locations = crate::graph::read_locations(&dir.join("locations.parquet"))
+                .context("reading the graph (run `yah graph` with this pipeline first)")?;
+            let spec = crate::views::CropSpec {
+                view_px: p.views.view_px,
+                fov_deg: p.views.fov_deg,
+            };
+            let s = ShardSource::open(dir, &locations, split, spec)
+                .with_context(|| format!("opening the dataset shards in {}", dir.display()))?;
+            anyhow::ensure!(
+                !s.is_empty(),
+                "{}: no locations to {} (every location is in a test area?)",
+                dir.display(),
+                if split == Split::Train {
+                    "train on"
+                } else {
+                    "embed"
+                }
+            );
+            Arc::new(s)
+        }
+        (None, None) => anyhow::bail!(
+            "give --pipeline P (train on its dataset shards) or --synthetic N (procedural locations)"
         ),
     };
     Ok(Resolved {
@@ -125,7 +148,7 @@ fn resolve(a: &SourceArgs) -> anyhow::Result<Resolved> {
 
 /// Runs `yah train`.
 pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
-    let mut r = resolve(&a.source)?;
+    let mut r = resolve(&a.source, Split::Train)?;
     if a.epochs.is_some() {
         r.cfg.epochs = a.epochs;
     }
@@ -160,7 +183,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
 
 /// Runs `yah embed`.
 pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
-    let r = resolve(&a.source)?;
+    let r = resolve(&a.source, Split::All)?;
     let device = parse_device(&r.cfg.device)?;
     if r.cfg.threads > 0 {
         tch::set_num_threads(r.cfg.threads as i32);
@@ -168,10 +191,14 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
     let spec = model::ModelSpec::preset(&r.cfg.preset)?;
     let vs = tch::nn::VarStore::new(device);
     let net = model::Embedder::new(&vs.root(), spec);
-    checkpoint::load_model(&a.model, &vs).with_context(|| {
+    let model_path = a
+        .model
+        .clone()
+        .unwrap_or_else(|| r.out_dir.join("train").join("model.safetensors"));
+    checkpoint::load_model(&model_path, &vs).with_context(|| {
         format!(
             "loading {} as a `{}` model (pass --preset if it is another)",
-            a.model.display(),
+            model_path.display(),
             r.cfg.preset
         )
     })?;

@@ -19,6 +19,7 @@ pub mod descriptors;
 pub mod loss;
 pub mod metrics;
 pub mod model;
+pub mod shard_source;
 pub mod synthetic;
 pub mod trainer;
 
