@@ -39,22 +39,12 @@ impl Default for GraphConfig {
     fn default() -> Self {
         GraphConfig {
             spacing_m: 10.0,
-            road_classes: vec![
-                RoadClass::Motorway,
-                RoadClass::MotorwayLink,
-                RoadClass::Trunk,
-                RoadClass::TrunkLink,
-                RoadClass::Primary,
-                RoadClass::PrimaryLink,
-                RoadClass::Secondary,
-                RoadClass::SecondaryLink,
-                RoadClass::Tertiary,
-                RoadClass::TertiaryLink,
-                RoadClass::Residential,
-                RoadClass::Unclassified,
-                RoadClass::Service,
-                RoadClass::LivingStreet,
-            ],
+            // The drivable classes: every highway class except pedestrian
+            // ways and paths (one definition, `RoadClass::is_drivable`).
+            road_classes: RoadClass::ALL
+                .into_iter()
+                .filter(|c| c.is_drivable())
+                .collect(),
             respect_oneway: true,
             turn_threshold_deg: 30.0,
             bsd: BsdConfig::default(),
