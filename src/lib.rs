@@ -11,11 +11,12 @@
 //! 6. [`train`]: the two-branch image/map embedding (libtorch).
 //! 7. [`localise`] and [`eval`]: route search, metrics, plots and the report.
 //!
-//! Shared foundations: [`projection`] (the metric frame), [`store`] (atomic
+//! Shared foundations: [`projection`] (the metric frame), [`geometry`], [`store`] (atomic
 //! writes, checksums), [`pipeline`] (the TOML pipeline files), [`progress`].
 
 pub mod cli;
 pub mod eval;
+pub mod geometry;
 pub mod graph;
 pub mod localise;
 pub mod osm;

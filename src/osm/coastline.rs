@@ -262,28 +262,7 @@ fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
 
 /// The parameter range of segment `a → b` inside the box, if any.
 fn clip_segment(a: [f64; 2], b: [f64; 2], rect: Rect) -> Option<(f64, f64)> {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [
-        (-dx, a[0] - rect[0]),
-        (dx, rect[2] - a[0]),
-        (-dy, a[1] - rect[1]),
-        (dy, rect[3] - a[1]),
-    ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return None;
-            }
-        } else {
-            let r = q / p;
-            if p < 0.0 {
-                t0 = t0.max(r);
-            } else {
-                t1 = t1.min(r);
-            }
-        }
-    }
-    (t0 <= t1).then_some((t0, t1))
+    crate::geometry::clip_segment(a, b, rect)
 }
 
 fn to_line(points: Vec<[f64; 2]>) -> LineString<f64> {

@@ -18,26 +18,7 @@ impl Window {
     /// it misses the window.
     pub fn segment(&self, a: Px, b: Px) -> Option<(Px, Px)> {
         let d = [b[0] - a[0], b[1] - a[1]];
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for axis in 0..2 {
-            for (p, q) in [(-d[axis], a[axis] - self.lo), (d[axis], self.hi - a[axis])] {
-                if p == 0.0 {
-                    if q < 0.0 {
-                        return None;
-                    }
-                } else {
-                    let r = q / p;
-                    if p < 0.0 {
-                        t0 = t0.max(r);
-                    } else {
-                        t1 = t1.min(r);
-                    }
-                    if t0 > t1 {
-                        return None;
-                    }
-                }
-            }
-        }
+        let (t0, t1) = crate::geometry::clip_segment(a, b, [self.lo, self.lo, self.hi, self.hi])?;
         let at = |t: f64| [a[0] + t * d[0], a[1] + t * d[1]];
         Some((at(t0), at(t1)))
     }
