@@ -72,7 +72,7 @@ test: libtorch data/Helsinki.osm.pbf pyenv chromium
 	$(CARGO) test --locked --doc
 
 bench: libtorch build data/Helsinki.osm.pbf
-	$(CARGO) bench --locked
+	$(CARGO) bench --locked -- --noplot
 
 # Rewrites the expected tile images in fixtures/tiles/ on purpose, after a
 # deliberate change of the renderer or the styles; review them before committing.
