@@ -84,6 +84,8 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
         .map(|r| ((0.5 - (r as f64 + 0.5) / h as f64) * std::f64::consts::PI).tan())
         .collect();
     let shade = Shading::new(look);
+    let open = open_rows(camera, &tan_row, &shade);
+    let gain: [f64; 3] = std::array::from_fn(|k| look.exposure * look.tint[k]);
     let mut img = vec![0u8; w * h * 3];
     let mut col = vec![[0.0f64; 3]; h];
     let mut filled = vec![false; h];
@@ -93,16 +95,63 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
         let dir = [s, co];
         filled.iter_mut().for_each(|f| *f = false);
         cast_column(scene, camera, dir, &tan_row, &shade, &mut col, &mut filled);
-        fill_open_rows(scene, camera, dir, &tan_row, &shade, &mut col, &filled);
+        fill_open_rows(scene, camera, dir, &open, &shade, &mut col, &filled);
         for (r, rgb) in col.iter().enumerate() {
             let o = (r * w + c) * 3;
             let n = shade.noise(r * w + c);
             for k in 0..3 {
-                img[o + k] = (rgb[k] * look.exposure * look.tint[k] + n).clamp(0.0, 255.0) as u8;
+                img[o + k] = (rgb[k] * gain[k] + n).clamp(0.0, 255.0) as u8;
             }
         }
     }
     RgbImage::from_raw(width, h as u32, img).expect("sized buffer")
+}
+
+/// What a row shows where no solid covers it. It is the same in every
+/// column (the sky at the row's elevation, or the ground at the row's
+/// distance), so it is worked out once per panorama, not once per pixel.
+#[derive(Debug, Clone, Copy)]
+enum OpenRow {
+    /// Sky (or the haze beyond the range) of this colour.
+    Sky([f64; 3]),
+    /// Ground `t` metres away, blended `haze` of the way to the horizon.
+    Ground { t: f64, haze: f64 },
+}
+
+fn open_rows(cam: &Camera, tan_row: &[f64], shade: &Shading) -> Vec<OpenRow> {
+    tan_row
+        .iter()
+        .map(|&tr| {
+            if tr >= 0.0 {
+                return OpenRow::Sky(shade.sky(tr));
+            }
+            let t = cam.height_m / -tr;
+            if t > cam.max_range_m {
+                OpenRow::Sky(shade.sky[0])
+            } else {
+                OpenRow::Ground {
+                    t,
+                    haze: haze_k(t, cam.max_range_m),
+                }
+            }
+        })
+        .collect()
+}
+
+/// The share of horizon haze at distance `t` of `max`.
+fn haze_k(t: f64, max: f64) -> f64 {
+    (t / max).clamp(0.0, 1.0).powi(2) * 0.75
+}
+
+/// A smooth periodic wave like sin(x), within 0.06 of it, for textures: it
+/// costs a few multiplications where libm's sin was a quarter of the
+/// renderer's time (one or two per ground pixel).
+fn wave(x: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let x = x - TAU * (x / TAU).round();
+    let y = 4.0 / PI * x - 4.0 / (PI * PI) * x * x.abs();
+    // One refinement step of the parabola (max error 0.001).
+    0.225 * (y * y.abs() - y) + y
 }
 
 /// Precomputed lighting terms of one look.
@@ -163,7 +212,11 @@ impl Shading {
 
     /// Blends `c` towards the horizon haze with distance.
     fn haze(&self, c: [f64; 3], t: f64, max: f64) -> [f64; 3] {
-        let k = (t / max).clamp(0.0, 1.0).powi(2) * 0.75;
+        self.blend(c, haze_k(t, max))
+    }
+
+    /// Blends `c` a share `k` of the way to the horizon haze.
+    fn blend(&self, c: [f64; 3], k: f64) -> [f64; 3] {
         std::array::from_fn(|i| c[i] * (1.0 - k) + self.sky[0][i] * k)
     }
 }
@@ -296,7 +349,7 @@ fn surface_colour(kind: SolidKind, base: [u8; 3], on_face: bool, z: f64, along: 
         SolidKind::Building => c.map(|v| v * 0.6),
         SolidKind::Canopy => {
             // Dapple the leaves so canopies read as foliage, not boxes.
-            let k = 0.85 + 0.3 * ((z * 2.1 + along * 1.7).sin() * 0.5 + 0.5);
+            let k = 0.85 + 0.3 * (wave(z * 2.1 + along * 1.7) * 0.5 + 0.5);
             c.map(|v| v * k)
         }
         SolidKind::Trunk => c,
@@ -311,27 +364,22 @@ fn fill_open_rows(
     scene: &Scene,
     cam: &Camera,
     dir: [f64; 2],
-    tan_row: &[f64],
+    open: &[OpenRow],
     shade: &Shading,
     col: &mut [[f64; 3]],
     filled: &[bool],
 ) {
     let flat = shade.flat();
-    for (r, &tr) in tan_row.iter().enumerate() {
+    for (r, row) in open.iter().enumerate() {
         if filled[r] {
             continue;
         }
-        col[r] = if tr >= 0.0 {
-            shade.sky(tr)
-        } else {
-            let t = cam.height_m / -tr;
-            if t > cam.max_range_m {
-                shade.sky[0]
-            } else {
+        col[r] = match *row {
+            OpenRow::Sky(c) => c,
+            OpenRow::Ground { t, haze } => {
                 let p = [cam.xy[0] + dir[0] * t, cam.xy[1] + dir[1] * t];
                 let g = scene.ground_at(p);
-                let c = ground_colour(g, p).map(|v| v * flat);
-                shade.haze(c, t, cam.max_range_m)
+                shade.blend(ground_colour(g, p).map(|v| v * flat), haze)
             }
         };
     }
@@ -346,6 +394,19 @@ fn ground_colour(g: Ground, p: [f64; 2]) -> [f64; 3] {
         Ground::Water => [55.0, 95.0, 140.0],
         Ground::Other => [140.0, 128.0, 112.0],
     };
-    let k = 0.94 + 0.06 * ((p[0] * 1.3).sin() * (p[1] * 1.7).sin());
+    let k = 0.94 + 0.06 * (wave(p[0] * 1.3) * wave(p[1] * 1.7));
     base.map(|v| v * k)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wave;
+
+    #[test]
+    fn wave_follows_sine() {
+        for i in -2000..2000 {
+            let x = i as f64 * 0.01;
+            assert!((wave(x) - x.sin()).abs() < 2e-3, "x = {x}");
+        }
+    }
 }
