@@ -5,7 +5,8 @@
 //!   absent) and crop its 4-image; `synthetic/render+jpeg` is the stage's
 //!   per-row work (render and encode at quality 90).
 //! - `streetlearn/decode+crop`: decode a 1664×832 JPEG panorama (StreetLearn's
-//!   size) and crop its 4-image with a precomputed `Cropper`.
+//!   size) at half size by DCT scaling (all 128 px views need) and crop its
+//!   4-image with a precomputed `Cropper`.
 //!
 //! Run with `cargo bench --bench views`; each iteration makes a batch of
 //! 4-images, so criterion's throughput is 4-images per second.
@@ -14,6 +15,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
 use yah::graph::Direction;
 use yah::views::fixture::{location, street_extract};
+use yah::views::streetlearn::decode_panorama_at_least;
 use yah::views::synth::{render_location, scene_for};
 use yah::views::table::encode_jpeg;
 use yah::views::{CropSpec, Cropper, Jitter, ViewConfig};
@@ -90,7 +92,10 @@ fn benches(c: &mut Criterion) {
         .take(16)
         .map(|l| encode_jpeg(&render_location(&scene, l, &big, 42), 90))
         .collect();
-    let sl_crop = Cropper::new(spec, 1664, 832, Direction::Forward, Jitter::NONE);
+    // Decoded at half size by DCT scaling (832 × 416 still gives 128 px
+    // views one column per pixel; `CropSpec::min_pano_width`).
+    let sl_crop = Cropper::new(spec, 832, 416, Direction::Forward, Jitter::NONE);
+    let file = std::path::Path::new("bench.jpg");
     let mut g = c.benchmark_group("streetlearn");
     g.throughput(Throughput::Elements(BATCH as u64));
     g.sample_size(20);
@@ -101,10 +106,9 @@ fn benches(c: &mut Criterion) {
                     .into_par_iter()
                     .map(|i| {
                         let bytes = &jpegs[i % jpegs.len()];
-                        let img =
-                            image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg)
-                                .unwrap()
-                                .into_rgb8();
+                        let (img, _) =
+                            decode_panorama_at_least(bytes, file, i as u32, spec.min_pano_width())
+                                .unwrap();
                         sl_crop.crop(&img)
                     })
                     .collect::<Vec<_>>()

@@ -85,6 +85,15 @@ pub struct CropSpec {
     pub fov_deg: f64,
 }
 
+impl CropSpec {
+    /// The narrowest panorama that still gives every view at least one
+    /// panorama column per view pixel (461 for 128 px over 100°): decoding
+    /// a wider panorama at reduced scale down to this loses no detail.
+    pub fn min_pano_width(&self) -> u32 {
+        (self.view_px as f64 * 360.0 / self.fov_deg).ceil() as u32
+    }
+}
+
 impl Default for CropSpec {
     fn default() -> Self {
         CropSpec {

@@ -93,21 +93,58 @@ pub fn decode_panorama(
     file: &Path,
     location_id: u32,
 ) -> Result<RgbImage, ViewsError> {
+    decode_panorama_at_least(bytes, file, location_id, 0).map(|(img, _)| img)
+}
+
+/// As [`decode_panorama`], but decoded straight at a reduced size when the
+/// panorama is wider than `min_width`: the JPEG's DCT is scaled by 1/2, 1/4
+/// or 1/8 (the smallest that keeps at least `min_width` columns), which
+/// skips most of the inverse-DCT and colour-conversion work. A 1664-wide
+/// StreetLearn panorama needed for 832-wide storage, or for 128 px views of
+/// 100° (461 columns), is decoded at 832 × 416. Returns the image and the
+/// file's own width.
+pub fn decode_panorama_at_least(
+    bytes: &[u8],
+    file: &Path,
+    location_id: u32,
+    min_width: u32,
+) -> Result<(RgbImage, u32), ViewsError> {
     let bad = |message: String| ViewsError::BadPanorama {
         file: file.to_path_buf(),
         location_id,
         message,
     };
-    let img = image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg)
-        .map_err(|e| bad(format!("not a readable JPEG ({e}); replace the file")))?
-        .into_rgb8();
-    let (w, h) = img.dimensions();
-    if w != 2 * h || h == 0 {
+    let unreadable =
+        |e: &dyn std::fmt::Display| bad(format!("not a readable JPEG ({e}); replace the file"));
+    let mut dec = jpeg_decoder::Decoder::new(bytes);
+    dec.read_info().map_err(|e| unreadable(&e))?;
+    let info = dec.info().ok_or_else(|| unreadable(&"no frame header"))?;
+    let (w0, h0) = (info.width, info.height);
+    if w0 as u32 != 2 * h0 as u32 || h0 == 0 {
         return Err(bad(format!(
-            "{w}×{h} is not an equirectangular panorama (width must be twice the height)"
+            "{w0}×{h0} is not an equirectangular panorama (width must be twice the height)"
         )));
     }
-    Ok(img)
+    if min_width > 0 && min_width < w0 as u32 {
+        // The decoder picks the smallest scale at least this large.
+        let want_w = min_width.min(u16::MAX as u32) as u16;
+        dec.scale(want_w, want_w.div_ceil(2))
+            .map_err(|e| unreadable(&e))?;
+    }
+    let pixels = dec.decode().map_err(|e| unreadable(&e))?;
+    let info = dec.info().expect("decoded");
+    let (w, h) = (info.width as u32, info.height as u32);
+    let rgb = match info.pixel_format {
+        jpeg_decoder::PixelFormat::RGB24 => pixels,
+        jpeg_decoder::PixelFormat::L8 => pixels.iter().flat_map(|&v| [v, v, v]).collect(),
+        other => {
+            return Err(bad(format!(
+                "{other:?} JPEGs are not supported; convert it to RGB"
+            )));
+        }
+    };
+    let img = RgbImage::from_raw(w, h, rgb).ok_or_else(|| bad("decoded size mismatch".into()))?;
+    Ok((img, w0 as u32))
 }
 
 /// The stored form of a panorama: its JPEG bytes and size. With
@@ -123,10 +160,12 @@ pub fn prepare(
 ) -> Result<(Vec<u8>, u32, u32), ViewsError> {
     let bytes = read_panorama(dir, location_id, pano_id)?;
     let file = panorama_path(dir, pano_id);
-    let img = decode_panorama(&bytes, &file, location_id)?;
-    if width == 0 || width == img.width() {
-        let (w, h) = img.dimensions();
-        return Ok((bytes, w, h));
+    let (img, original_width) = decode_panorama_at_least(&bytes, &file, location_id, width)?;
+    if width == 0 || width == original_width {
+        return Ok((bytes, original_width, original_width / 2));
+    }
+    if img.width() == width {
+        return Ok((encode_jpeg(&img, quality), width, width / 2));
     }
     let small = image::imageops::resize(
         &img,
@@ -135,4 +174,61 @@ pub fn prepare(
         image::imageops::FilterType::CatmullRom,
     );
     Ok((encode_jpeg(&small, quality), width, width / 2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pano(w: u32) -> Vec<u8> {
+        let img = RgbImage::from_fn(w, w / 2, |x, y| {
+            image::Rgb([(x * 3) as u8, (y * 5) as u8, 90])
+        });
+        crate::views::table::encode_jpeg(&img, 95)
+    }
+
+    #[test]
+    fn decodes_at_the_smallest_dct_scale_that_is_wide_enough() {
+        let f = Path::new("p.jpg");
+        let bytes = pano(128);
+        for (min, want) in [
+            (0, 128),
+            (128, 128),
+            (100, 128),
+            (64, 64),
+            (40, 64),
+            (20, 32),
+            (1, 16),
+        ] {
+            let (img, own) = decode_panorama_at_least(&bytes, f, 0, min).unwrap();
+            assert_eq!(
+                (img.width(), img.height(), own),
+                (want, want / 2, 128),
+                "min {min}"
+            );
+        }
+        // Half-scale decoding agrees with a full decode downsampled.
+        let (full, _) = decode_panorama_at_least(&bytes, f, 0, 0).unwrap();
+        let (half, _) = decode_panorama_at_least(&bytes, f, 0, 64).unwrap();
+        let small = image::imageops::resize(&full, 64, 32, image::imageops::FilterType::Triangle);
+        let diff: f64 = small
+            .as_raw()
+            .iter()
+            .zip(half.as_raw())
+            .map(|(&a, &b)| (a as f64 - b as f64).abs())
+            .sum::<f64>()
+            / small.as_raw().len() as f64;
+        assert!(diff < 4.0, "mean difference {diff}");
+    }
+
+    #[test]
+    fn a_non_equirectangular_jpeg_is_rejected_before_decoding() {
+        let img = RgbImage::new(40, 40);
+        let bytes = crate::views::table::encode_jpeg(&img, 90);
+        let e = decode_panorama_at_least(&bytes, Path::new("sq.jpg"), 7, 10).unwrap_err();
+        assert!(
+            e.to_string().contains("sq.jpg") && e.to_string().contains("40×40"),
+            "{e}"
+        );
+    }
 }
