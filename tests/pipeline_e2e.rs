@@ -117,10 +117,11 @@ fn assert_same_files(
     let names: Vec<&String> = want.keys().filter(|k| keep(k)).collect();
     assert!(!names.is_empty(), "{what}: nothing to compare");
     for k in names {
-        let g = got
-            .get(k)
-            .unwrap_or_else(|| panic!("{what}: {k} missing"));
-        assert!(g == &want[k], "{what}: {k} differs from the uninterrupted run");
+        let g = got.get(k).unwrap_or_else(|| panic!("{what}: {k} missing"));
+        assert!(
+            g == &want[k],
+            "{what}: {k} differs from the uninterrupted run"
+        );
     }
 }
 
