@@ -1,5 +1,5 @@
-//! The tiny model learns the synthetic geometry: it fits 20 locations far
-//! above chance, and a full `train` run lowers the loss and beats chance on
+//! The tiny model learns the synthetic geometry: it fits 20 locations
+//! near-perfectly, and a full `train` run lowers the loss and beats chance on
 //! held-out locations (with checkpoints, metrics, resume).
 //!
 //! libtorch's seed is process-global, so the two tests take a lock: run in
@@ -26,9 +26,11 @@ fn tiny_model_overfits_twenty_locations() {
     let cfg = TrainConfig::default();
     let mut tr = Trainer::new(ModelSpec::tiny(), &cfg, 1, Device::Cpu);
     let ids: Vec<usize> = (0..20).collect();
+    // Memorising is the point here, so nothing hides the content: no random
+    // erasing (crops, rotations and flips still vary every draw).
     let spec = AugmentSpec {
         input_px: 64,
-        erase_p: 0.75,
+        erase_p: 0.0,
     };
     let (t0, y0) = embed_locations(&tr.model, &src, &ids, Device::Cpu, 32).unwrap();
     let before = topk_recall(&y0, &t0, 0.05).0; // top-1 of 20
@@ -38,7 +40,7 @@ fn tiny_model_overfits_twenty_locations() {
         for (b, locs) in epoch_plan(&ids, 10, 1, epoch).iter().enumerate() {
             let batch =
                 make_batch(&src, locs, 5, &spec, mix_seed(&[epoch as u64, b as u64])).unwrap();
-            let l = tr.step(&batch, 1e-3).terms.iter().sum::<f64>();
+            let l = tr.step(&batch, LR).terms.iter().sum::<f64>();
             first.get_or_insert(l);
             last = l;
         }
@@ -53,16 +55,18 @@ fn tiny_model_overfits_twenty_locations() {
         last < first.unwrap() * 0.5,
         "loss must fall: {first:?} -> {last}"
     );
-    // 60 steps (what the test budget allows on 2 cores) measured 0.25-0.55
-    // top-1 recall of 20 (5-11x chance) across runs: learning, not yet
-    // near-perfect. The bar is 3x chance.
+    // Near-perfect retrieval of what it was trained on. 200 steps at 2e-3
+    // without erasing measured 20 of 20 (loss 3.45 -> 0.04; 117 s on the
+    // loaded 2-core machine); 100 steps at 3e-3 gave 18 of 20, 60 steps at
+    // 1e-3 12 of 20. The bar is 18 of 20.
     assert!(
-        recall >= 3.0 * chance,
-        "top-1 recall on the training locations: {recall}"
+        recall >= 0.9,
+        "top-1 recall on the training locations: {recall} (chance {chance})"
     );
 }
 
-const EPOCHS: usize = 30;
+const EPOCHS: usize = 100;
+const LR: f64 = 2e-3;
 
 #[test]
 fn full_run_learns_beats_chance_on_held_out_and_resumes() {
