@@ -3,7 +3,8 @@
 //! 120-location test area, one epoch of the tiny preset).
 //!
 //! * a smoke run of every stage (graph, tiles, views, train, embed, eval);
-//! * a rerun of a finished dataset reuses everything and changes no byte;
+//! * a rerun of a finished dataset, training and embedding reuses
+//!   everything and changes no byte;
 //! * each stage stopped by SIGKILL or SIGINT and rerun gives outputs
 //!   byte-identical to the uninterrupted run (and so do a second run's
 //!   descriptors: same seed, same bytes on CPU);
@@ -192,9 +193,24 @@ fn whole_pipeline_smoke_run_and_rerun_reuses_everything() {
     for stage in ["graph", "tiles", "views"] {
         yah(&["-q", stage, "--pipeline", p]);
     }
+    // A finished training run only re-saves; embed sees that nothing it
+    // depends on changed and keeps its descriptors.
+    yah(&["-q", "train", "--pipeline", p, "--resume"]);
+    let embed = yah(&["embed", "--pipeline", p]);
     let took = t0.elapsed();
+    assert!(
+        String::from_utf8_lossy(&embed.stdout).contains("up to date"),
+        "embed reran: {}",
+        String::from_utf8_lossy(&embed.stdout)
+    );
     let again = snapshot(&out);
     assert_same_files(&again, &r.files, dataset_file, "rerun");
+    assert_same_files(
+        &again,
+        &r.files,
+        |k| matches!(k, "train/model.safetensors" | "descriptors.parquet"),
+        "rerun of train and embed",
+    );
     // Generous: the stages read and checksum their shards, nothing more.
     assert!(took < Duration::from_secs(30), "rerun took {took:?}");
 }

@@ -76,6 +76,10 @@ pub struct EmbedArgs {
     /// Output Parquet file (default: `<dataset out>/descriptors.parquet`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Embed even when the descriptors are up to date with the model and
+    /// shards (the record `<out>.inputs.json` beside them says so).
+    #[arg(long)]
+    pub force: bool,
 }
 
 struct Resolved {
@@ -202,18 +206,80 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
             r.cfg.preset
         )
     })?;
-    let bar = crate::progress::bar(r.source.len() as u64, "embed");
-    let rows = descriptors::embed_all(&net, r.source.as_ref(), device, 32, &bar)?;
-    bar.finish_and_clear();
     let ids: Vec<u64> = (0..r.source.len())
         .map(|i| r.source.location_id(i))
         .collect();
     let out = a
         .out
         .unwrap_or_else(|| r.out_dir.join("descriptors.parquet"));
+    // Descriptors are a pure function of the model, the shards and the
+    // preset: when the record beside them says they were made from exactly
+    // these, and they are intact, a rerun (`make demo` again) reuses them.
+    let inputs = embed_inputs(&model_path, &r.out_dir, &r.cfg.preset, &ids)?;
+    let record = out.with_extension("inputs.json");
+    if !a.force
+        && let Some(inputs) = &inputs
+        && descriptors_up_to_date(&out, &record, inputs)
+    {
+        if crate::progress::verbosity() >= 0 {
+            println!(
+                "{}: up to date with {} (--force re-embeds)",
+                out.display(),
+                model_path.display()
+            );
+        }
+        return Ok(());
+    }
+    let bar = crate::progress::bar(r.source.len() as u64, "embed");
+    let rows = descriptors::embed_all(&net, r.source.as_ref(), device, 32, &bar)?;
+    bar.finish_and_clear();
     descriptors::write_parquet(&out, &ids, &rows, &r.cfg.preset)?;
+    if let Some(inputs) = inputs {
+        let done = serde_json::json!({
+            "inputs": inputs,
+            "descriptors_sha256": crate::store::sha256_file(&out)?,
+        });
+        crate::store::write_bytes_atomic(&record, format!("{done:#}\n").as_bytes())?;
+    }
     if crate::progress::verbosity() >= 0 {
         println!("{} locations -> {}", rows.len(), out.display());
     }
     Ok(())
+}
+
+/// A digest of everything the descriptors depend on: the model's bytes, the
+/// tiles and views manifests (which checksum every shard), the preset and
+/// the locations embedded. `None` without shard manifests (the synthetic
+/// source), which is always embedded afresh.
+fn embed_inputs(
+    model: &std::path::Path,
+    dataset: &std::path::Path,
+    preset: &str,
+    ids: &[u64],
+) -> anyhow::Result<Option<String>> {
+    let mut parts = vec![crate::store::sha256_file(model)?, preset.to_string()];
+    for kind in ["tiles", "views"] {
+        let m = crate::shards::manifest::manifest_path(dataset, kind, None);
+        if !m.exists() {
+            return Ok(None);
+        }
+        parts.push(crate::store::sha256_file(&m)?);
+    }
+    let ids: Vec<String> = ids.iter().map(|i| i.to_string()).collect();
+    parts.push(crate::store::sha256_bytes(ids.join(",").as_bytes()));
+    Ok(Some(crate::store::sha256_bytes(
+        parts.join("\n").as_bytes(),
+    )))
+}
+
+/// Whether `out` was written from `inputs` and still has the bytes recorded.
+fn descriptors_up_to_date(out: &std::path::Path, record: &std::path::Path, inputs: &str) -> bool {
+    let Ok(text) = std::fs::read_to_string(record) else {
+        return false;
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return false;
+    };
+    v["inputs"].as_str() == Some(inputs)
+        && crate::store::sha256_file(out).ok().as_deref() == v["descriptors_sha256"].as_str()
 }
