@@ -1,5 +1,9 @@
 //! The whole 500-route evaluation of one configuration on the golden Union
-//! Square data (`$YAH_SHARED/golden/unionsquare5k`, default ../shared).
+//! Square data (`$YAH_SHARED/golden/unionsquare5k`, default ../shared), with
+//! the default engine (`auto`: bounded where it applies) and, for the
+//! before/after comparison, the plain tree engine (`tree`).
+//!
+//! `YAH_BENCH_ENGINES=auto` skips the tree engine runs.
 
 use std::path::PathBuf;
 
@@ -7,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 
 use yah::localise::cost::DescriptorCost;
 use yah::localise::golden::GoldenArea;
-use yah::localise::localise_with;
+use yah::localise::{Engine, localise_engine};
 use yah::localise::search::{SearchConfig, SearchGraph, TurnMode};
 
 fn golden_dir() -> Option<PathBuf> {
@@ -47,9 +51,25 @@ fn bench(c: &mut Criterion) {
             if hard { "_turns30" } else { "" }
         );
         let cost = DescriptorCost { features: &f };
-        g.bench_function(&name, |b| {
-            b.iter(|| localise_with(&sg, &area.routes, Some(&turns), &cost, &cfg, &name))
-        });
+        let only_auto = std::env::var("YAH_BENCH_ENGINES").is_ok_and(|v| v == "auto");
+        for (tag, engine) in [("auto", Engine::Auto), ("tree", Engine::Tree)] {
+            if only_auto && engine == Engine::Tree {
+                continue;
+            }
+            g.bench_function(format!("{name}/{tag}"), |b| {
+                b.iter(|| {
+                    localise_engine(
+                        &sg,
+                        &area.routes,
+                        Some(&turns),
+                        &cost,
+                        &cfg,
+                        &name,
+                        engine,
+                    )
+                })
+            });
+        }
     }
     g.finish();
 }

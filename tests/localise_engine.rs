@@ -1,9 +1,13 @@
-//! Property tests: the fast tree engine gives exactly the brute-force
-//! reference's ranks on random small graphs and descriptors, with culling,
-//! turns (hard and soft) and frequent exact ties (integer, BSD-like costs).
+//! Property tests: the tree engine and the bounded engine give exactly the
+//! brute-force reference's ranks and ordered top-k on random small graphs
+//! (with short cycles and dead ends) and descriptors, with culling, turns
+//! (hard and soft) and frequent exact ties (integer, BSD-like costs).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use proptest::prelude::*;
 
+use yah::localise::bounded::BoundedPlan;
 use yah::localise::brute::brute_search_route;
 use yah::localise::cost::DescriptorCost;
 use yah::localise::golden::{AreaGraph, Descriptors, FeaturePair, Location, Metric};
@@ -114,20 +118,72 @@ fn route_of(graph: &AreaGraph, picks: &[usize]) -> Vec<u32> {
     route
 }
 
+fn graph_of(c: &Case) -> AreaGraph {
+    let locations = c
+        .yaw
+        .iter()
+        .map(|&y| Location {
+            yaw_deg: y,
+            highway: false,
+            lat_lon: None,
+        })
+        .collect();
+    AreaGraph::new(locations, &c.succ)
+}
+
+fn features_of(c: &Case) -> FeaturePair {
+    FeaturePair {
+        name: "t".into(),
+        image: Descriptors {
+            dim: 2,
+            data: c.image.clone(),
+        },
+        map: Descriptors {
+            dim: 2,
+            data: c.map.clone(),
+        },
+        metric: if c.hamming {
+            Metric::Hamming
+        } else {
+            Metric::Euclidean
+        },
+    }
+}
+
+/// Bounded-engine cases run and how many fell back to the tree engine.
+static BOUNDED_RUNS: AtomicUsize = AtomicUsize::new(0);
+static BOUNDED_FALLBACKS: AtomicUsize = AtomicUsize::new(0);
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(600))]
 
     #[test]
+    fn bounded_engine_equals_brute_force(mut c in case(), keep in prop::sample::select(vec![100.0, 100.0, 150.0])) {
+        c.cfg.keep_pct = keep;
+        let n = c.yaw.len();
+        let graph = graph_of(&c);
+        let features = features_of(&c);
+        let route = route_of(&graph, &c.walk);
+        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let q = Query { route: &route, turns: &turns };
+        let cost = DescriptorCost { features: &features };
+        let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
+        let sg = SearchGraph::new(&graph, route.len());
+        let plan = BoundedPlan::new(&sg, &cost, &c.cfg).expect("keep >= 100 uses the bounded engine");
+        let mut ws = Workspace::default();
+        ws.record_tops = true;
+        let got = plan.search_route(q, &mut ws);
+        BOUNDED_RUNS.fetch_add(1, Ordering::Relaxed);
+        BOUNDED_FALLBACKS.fetch_add(plan.fallbacks(), Ordering::Relaxed);
+        prop_assert_eq!(got, want, "ranks, n={}", n);
+        prop_assert_eq!(&ws.tops, &want_tops, "top candidates, n={}", n);
+    }
+
+    #[test]
     fn tree_engine_equals_brute_force(c in case()) {
         let n = c.yaw.len();
-        let locations = c.yaw.iter().map(|&y| Location { yaw_deg: y, highway: false, lat_lon: None }).collect();
-        let graph = AreaGraph::new(locations, &c.succ);
-        let features = FeaturePair {
-            name: "t".into(),
-            image: Descriptors { dim: 2, data: c.image.clone() },
-            map: Descriptors { dim: 2, data: c.map.clone() },
-            metric: if c.hamming { Metric::Hamming } else { Metric::Euclidean },
-        };
+        let graph = graph_of(&c);
+        let features = features_of(&c);
         let route = route_of(&graph, &c.walk);
         let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
         let q = Query { route: &route, turns: &turns };
@@ -141,4 +197,47 @@ proptest! {
         // The whole ordered top-k, not just the ranks: this pins the tie order.
         prop_assert_eq!(&ws.tops, &want_tops, "top candidates, n={}", n);
     }
+}
+
+/// The bounded engine must mostly certify its own result (not fall back):
+/// over many random cases, count the fallbacks and check the ranks too.
+#[test]
+fn bounded_engine_mostly_certifies() {
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let (mut runs, mut fallbacks, mut pruned_cases) = (0usize, 0usize, 0usize);
+    for _ in 0..3000 {
+        let mut c = case().new_tree(&mut runner).unwrap().current();
+        c.cfg.keep_pct = 100.0;
+        let graph = graph_of(&c);
+        let features = features_of(&c);
+        let route = route_of(&graph, &c.walk);
+        let turns: Vec<bool> = route
+            .windows(2)
+            .map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg))
+            .collect();
+        let q = Query {
+            route: &route,
+            turns: &turns,
+        };
+        let cost = DescriptorCost {
+            features: &features,
+        };
+        let (want, _) = brute_search_route(&graph, &cost, &c.cfg, q);
+        let sg = SearchGraph::new(&graph, route.len());
+        let plan = BoundedPlan::new(&sg, &cost, &c.cfg).unwrap();
+        let mut ws = Workspace::default();
+        assert_eq!(plan.search_route(q, &mut ws), want);
+        runs += 1;
+        fallbacks += plan.fallbacks();
+        pruned_cases += usize::from(plan.pruned() > 0);
+    }
+    eprintln!(
+        "bounded engine: {runs} cases, {fallbacks} fell back, {pruned_cases} pruned something"
+    );
+    assert!(fallbacks * 5 < runs, "{fallbacks} of {runs} fell back");
+    assert!(
+        pruned_cases * 4 > runs,
+        "pruning rarely applied: {pruned_cases} of {runs}"
+    );
 }

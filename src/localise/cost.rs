@@ -1,7 +1,8 @@
 //! Step-cost models: how a query step is scored against each map location.
 
-use super::golden::FeaturePair;
-use super::search::CostModel;
+use super::golden::{FeaturePair, Metric};
+use super::search::{CostModel, RowBounds};
+use super::simd;
 
 /// One descriptor pair: Euclidean (ES) or Hamming (BSD) distance between the
 /// query's image descriptor and each map descriptor. The authors' method.
@@ -13,6 +14,39 @@ pub struct DescriptorCost<'a> {
 impl CostModel for DescriptorCost<'_> {
     fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
         self.features.cost(q, v)
+    }
+
+    fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
+        pair_bounds(self.features, order)
+    }
+}
+
+/// Fast row bounds of one descriptor pair: [`simd::EuclidRows`] or
+/// [`simd::HammingRows`] (exact), else exact costs.
+fn pair_bounds<'s>(f: &'s FeaturePair, order: &[u32]) -> Box<dyn RowBounds + 's> {
+    match f.metric {
+        Metric::Euclidean => Box::new(simd::EuclidRows::new(&f.image, &f.map, order)),
+        Metric::Hamming => match simd::HammingRows::new(&f.image, &f.map, order) {
+            Some(h) => Box::new(h),
+            None => Box::new(ExactPairRows {
+                pair: f,
+                order: order.to_vec(),
+            }),
+        },
+    }
+}
+
+/// Exact costs of one pair as row bounds (rounded down to `f32`).
+struct ExactPairRows<'a> {
+    pair: &'a FeaturePair,
+    order: Vec<u32>,
+}
+
+impl RowBounds for ExactPairRows<'_> {
+    fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
+        for (o, &v) in out.iter_mut().zip(&self.order) {
+            *o = super::search::down_f32(self.pair.cost(q, v));
+        }
     }
 }
 
@@ -62,6 +96,40 @@ impl CostModel for FusedCost<'_> {
             .map(|(p, s)| p.cost(q, v) / s)
             .sum()
     }
+
+    fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
+        Box::new(FusedRows {
+            parts: self.parts.iter().map(|p| pair_bounds(p, order)).collect(),
+            scales: self.scales.clone(),
+        })
+    }
+}
+
+/// Row bounds of a fused cost: the parts' bounds, divided and summed in
+/// `f32` with a relative margin for the roundings.
+struct FusedRows<'a> {
+    parts: Vec<Box<dyn RowBounds + 'a>>,
+    scales: Vec<f64>,
+}
+
+impl RowBounds for FusedRows<'_> {
+    fn row(&self, step: usize, q: u32, out: &mut [f32]) {
+        let mut part = vec![0f32; out.len()];
+        out.fill(0.0);
+        for (p, &s) in self.parts.iter().zip(&self.scales) {
+            p.row(step, q, &mut part);
+            // Every term is ≥ 0; each f32 step loses at most 2^-24 relative,
+            // so (1 - 1e-6) per term keeps a lower bound for up to dozens of parts.
+            let w = (1.0 / s) as f32 * (1.0 - 1e-6);
+            for (o, &x) in out.iter_mut().zip(&part) {
+                *o += x.max(0.0) * w;
+            }
+        }
+        let shrink = 1.0 - 1e-6 * self.parts.len() as f32;
+        for o in out.iter_mut() {
+            *o *= shrink;
+        }
+    }
 }
 
 /// No descriptors at all: every step costs 0, so only the turn constraint
@@ -72,5 +140,17 @@ pub struct ZeroCost;
 impl CostModel for ZeroCost {
     fn cost(&self, _step: usize, _q: u32, _v: u32) -> f64 {
         0.0
+    }
+
+    fn bounds<'s>(&'s self, _order: &[u32]) -> Box<dyn RowBounds + 's> {
+        Box::new(ZeroRows)
+    }
+}
+
+struct ZeroRows;
+
+impl RowBounds for ZeroRows {
+    fn row(&self, _step: usize, _q: u32, out: &mut [f32]) {
+        out.fill(0.0);
     }
 }

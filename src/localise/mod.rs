@@ -1,11 +1,13 @@
 //! Stage 7a: route localisation over a location graph and its descriptors.
 //!
 //! * [`golden`]: the golden folder layout (graph, routes, turns, descriptors).
-//! * [`search`]: the fast exact search engine; [`brute`]: its plain reference.
+//! * [`search`]: the exact tree engine; [`bounded`]: the same search with
+//!   provably safe pruning (keep 100 %); [`brute`]: their plain reference.
 //! * [`cost`]: step-cost models (the authors' descriptors, fusion, turn-only).
 //! * [`results`]: ranks, accuracy curves and their CSV files.
 //! * [`simulate`]: seeded test routes for yah's own datasets.
 
+pub mod bounded;
 pub mod brute;
 pub mod cmd;
 pub mod cost;
@@ -13,10 +15,12 @@ pub mod golden;
 pub mod npy;
 pub mod results;
 pub mod search;
+pub mod simd;
 pub mod simulate;
 
 use rayon::prelude::*;
 
+use bounded::BoundedPlan;
 use golden::{AreaGraph, Routes, TurnBits};
 use results::RouteRanks;
 use search::{CostModel, Query, SearchConfig, SearchGraph, Workspace, search_route};
@@ -36,7 +40,9 @@ pub fn localise_routes(
     localise_with(&sg, routes, turns, cost, cfg, method)
 }
 
-/// As [`localise_routes`], reusing a precomputed [`SearchGraph`].
+/// As [`localise_routes`], reusing a precomputed [`SearchGraph`]. Uses the
+/// bounded engine where it applies (keep 100 %), else the tree engine; both
+/// give exactly the authors' ranks.
 pub fn localise_with(
     sg: &SearchGraph<'_>,
     routes: &Routes,
@@ -45,6 +51,32 @@ pub fn localise_with(
     cfg: &SearchConfig,
     method: &str,
 ) -> RouteRanks {
+    localise_engine(sg, routes, turns, cost, cfg, method, Engine::Auto)
+}
+
+/// Which search engine runs (all give the same ranks).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// The bounded engine where it applies, else the tree engine.
+    Auto,
+    /// Always the tree engine ([`search::search_route`]).
+    Tree,
+}
+
+/// As [`localise_with`], with the engine chosen.
+pub fn localise_engine(
+    sg: &SearchGraph<'_>,
+    routes: &Routes,
+    turns: Option<&TurnBits>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+    method: &str,
+    engine: Engine,
+) -> RouteRanks {
+    let plan = match engine {
+        Engine::Auto => BoundedPlan::new(sg, cost, cfg),
+        Engine::Tree => None,
+    };
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -53,12 +85,24 @@ pub fn localise_with(
         .map_init(Workspace::default, |ws, (r, route)| {
             let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
             let q = Query { route, turns: bits };
-            let out = search_route(sg, cost, cfg, q, ws);
+            let out = match &plan {
+                Some(p) => p.search_route(q, ws),
+                None => search_route(sg, cost, cfg, q, ws),
+            };
             bar.inc(1);
             out
         })
         .collect();
     bar.finish_and_clear();
+    if let Some(p) = &plan
+        && p.fallbacks() > 0
+    {
+        log::debug!(
+            "{method}: {} of {} routes re-run on the tree engine (bounds not certified)",
+            p.fallbacks(),
+            routes.routes.len()
+        );
+    }
     RouteRanks {
         method: method.to_string(),
         top: cfg.top,

@@ -12,6 +12,7 @@
 
 use std::cmp::Ordering;
 
+use super::bounded::Layout;
 use super::golden::{AreaGraph, turn_bit};
 
 /// How the turn bits enter the search.
@@ -83,9 +84,48 @@ pub struct Query<'a> {
 /// Supplies step costs: the cost of a map location against one query step.
 pub trait CostModel: Sync {
     /// The cost of matching step `step` of the query (its location `q`)
-    /// against map location `v`. Must be finite; the search memoises it
-    /// per step, so it is called at most once per (step, v).
+    /// against map location `v`. Must be finite, and non-negative for the
+    /// bounded engine ([`super::bounded`]); the search memoises it per step.
     fn cost(&self, step: usize, q: u32, v: u32) -> f64;
+
+    /// Lower bounds of whole cost rows, for the bounded engine: the returned
+    /// object writes, for each position `p`, a value `≤ cost(step, q,
+    /// order[p])` (as `f32`). The default evaluates [`CostModel::cost`]
+    /// exactly (correct, not fast); descriptor costs override it with a
+    /// vectorised approximation and a proven error margin.
+    fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
+        Box::new(ExactRows {
+            model: self,
+            order: order.to_vec(),
+        })
+    }
+}
+
+/// Row lower bounds of a cost model (see [`CostModel::bounds`]).
+pub trait RowBounds: Sync {
+    /// Writes the lower bound of every position into `out` (its length is
+    /// the number of locations).
+    fn row(&self, step: usize, q: u32, out: &mut [f32]);
+}
+
+/// The default [`RowBounds`]: exact costs, rounded down to `f32`.
+struct ExactRows<'s, M: ?Sized> {
+    model: &'s M,
+    order: Vec<u32>,
+}
+
+impl<M: CostModel + ?Sized> RowBounds for ExactRows<'_, M> {
+    fn row(&self, step: usize, q: u32, out: &mut [f32]) {
+        for (o, &v) in out.iter_mut().zip(&self.order) {
+            *o = down_f32(self.model.cost(step, q, v));
+        }
+    }
+}
+
+/// The largest `f32` not above `x` (`x` finite or infinite).
+pub fn down_f32(x: f64) -> f32 {
+    let f = x as f32;
+    if f64::from(f) > x { f.next_down() } else { f }
 }
 
 /// Per-step memo of [`CostModel::cost`] (NaN = not yet computed).
@@ -112,26 +152,26 @@ impl CostMemo<'_> {
 /// correct candidate, or 0.
 pub type Rank = u8;
 
-const NONE: u32 = u32::MAX;
+pub(crate) const NONE: u32 = u32::MAX;
 
 /// The candidate arena.
 #[derive(Default)]
-struct Tree {
-    loc: Vec<u32>,
-    parent: Vec<u32>,
-    score: Vec<f64>,
-    ord: Vec<u8>,
+pub(crate) struct Tree {
+    pub(crate) loc: Vec<u32>,
+    pub(crate) parent: Vec<u32>,
+    pub(crate) score: Vec<f64>,
+    pub(crate) ord: Vec<u8>,
 }
 
 impl Tree {
-    fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.loc.clear();
         self.parent.clear();
         self.score.clear();
         self.ord.clear();
     }
 
-    fn push(&mut self, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
+    pub(crate) fn push(&mut self, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
         self.loc.push(loc);
         self.parent.push(parent);
         self.score.push(score);
@@ -141,7 +181,7 @@ impl Tree {
 
     /// The authors' order between two candidates of the same step: score,
     /// then the parents' order, then successor order; roots by location.
-    fn cmp(&self, mut a: u32, mut b: u32) -> Ordering {
+    pub(crate) fn cmp(&self, mut a: u32, mut b: u32) -> Ordering {
         loop {
             if a == b {
                 return Ordering::Equal;
@@ -164,7 +204,7 @@ impl Tree {
     }
 
     /// Whether `loc` is on the path ending at node `n`.
-    fn on_path(&self, mut n: u32, loc: u32) -> bool {
+    pub(crate) fn on_path(&self, mut n: u32, loc: u32) -> bool {
         while n != NONE {
             if self.loc[n as usize] == loc {
                 return true;
@@ -176,7 +216,7 @@ impl Tree {
 
     /// Whether the last `min(window, m)` locations of node `n` equal the
     /// truth's `route[..m]`.
-    fn matches(&self, mut n: u32, route: &[u32], m: usize, window: usize) -> bool {
+    pub(crate) fn matches(&self, mut n: u32, route: &[u32], m: usize, window: usize) -> bool {
         for &want in route[..m].iter().rev().take(window.min(m)) {
             if self.loc[n as usize] != want {
                 return false;
@@ -189,12 +229,14 @@ impl Tree {
 
 /// Per-edge facts the search needs, computed once per graph.
 pub struct SearchGraph<'g> {
-    graph: &'g AreaGraph,
+    pub(crate) graph: &'g AreaGraph,
     /// For edge `v → s` (CSR position), the fewest edges of a directed path
     /// `s ⇝ v`, capped at `u16::MAX`. A candidate with fewer edges than this
     /// cannot contain `s`, so the revisit walk is skipped.
-    back_dist: Vec<u16>,
-    edge_start: Vec<u32>,
+    pub(crate) back_dist: Vec<u16>,
+    pub(crate) edge_start: Vec<u32>,
+    /// Chain layout for the bounded engine's vectorised passes.
+    pub(crate) layout: Layout,
 }
 
 impl<'g> SearchGraph<'g> {
@@ -245,10 +287,12 @@ impl<'g> SearchGraph<'g> {
             }
             edge_start.push(back_dist.len() as u32);
         }
+        let layout = Layout::new(graph, &edge_start);
         SearchGraph {
             graph,
             back_dist,
             edge_start,
+            layout,
         }
     }
 
@@ -261,7 +305,7 @@ impl<'g> SearchGraph<'g> {
 /// Reusable per-thread buffers.
 #[derive(Default)]
 pub struct Workspace {
-    tree: Tree,
+    pub(crate) tree: Tree,
     cur: Vec<u32>,
     next: Vec<u32>,
     costs: Vec<f64>,
@@ -270,10 +314,12 @@ pub struct Workspace {
     pub record_tops: bool,
     /// The top candidates (paths, best first) at each length, if recorded.
     pub tops: Vec<Vec<Vec<u32>>>,
+    /// Buffers of the bounded engine.
+    pub(crate) bounded: super::bounded::BoundedWs,
 }
 
 impl Tree {
-    fn path(&self, mut n: u32) -> Vec<u32> {
+    pub(crate) fn path(&self, mut n: u32) -> Vec<u32> {
         let mut p = Vec::new();
         while n != NONE {
             p.push(self.loc[n as usize]);
@@ -302,6 +348,7 @@ pub fn search_route(
         costs,
         record_tops,
         tops,
+        ..
     } = ws;
     tops.clear();
     tree.clear();
@@ -369,7 +416,7 @@ pub fn search_route(
 }
 
 /// Keeps the `keep` best of `cur` (in any order).
-fn cull(tree: &Tree, cur: &mut Vec<u32>, keep: usize) {
+pub(crate) fn cull(tree: &Tree, cur: &mut Vec<u32>, keep: usize) {
     let n = cur.len();
     if keep >= n {
         return;
@@ -392,7 +439,7 @@ fn cull(tree: &Tree, cur: &mut Vec<u32>, keep: usize) {
 }
 
 /// The `k` best of `cur`, best first, into `top`.
-fn select_top(tree: &Tree, cur: &[u32], k: usize, top: &mut Vec<u32>) {
+pub(crate) fn select_top(tree: &Tree, cur: &[u32], k: usize, top: &mut Vec<u32>) {
     top.clear();
     if k == 0 {
         return;

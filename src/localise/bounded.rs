@@ -1,0 +1,1066 @@
+//! The bounded exact engine: the authors' search without culling (keep
+//! 100 %), with pruning that provably keeps the exact top-k at every length.
+//!
+//! ## Why it is exact
+//!
+//! Write `T_i` for the score of the `top`-th candidate of the authors' full
+//! search at step `i` (0-based; candidates of `i+1` locations). Suppose we
+//! have numbers `U_i ≥ T_i`, and lower bounds `L_j(v) ≤ cost_j(v)` of every
+//! step cost. Let
+//!
+//! ```text
+//! g_i(v) = max( U_i , max over allowed edges v→s of  g_{i+1}(s) − L_{i+1}(s) − pen_i(v,s) )
+//! ```
+//!
+//! (a max-plus backward pass; `pen` is the turn penalty of the edge, `+∞`
+//! for an edge the hard constraint forbids). Then `g_i(v) ≥ U_k − h` for
+//! every later step `k` and every continuation of cost at least `h`, so a
+//! candidate ending at `v` at step `i` with score `> g_i(v)` can neither be
+//! among the top-k at step `i` nor be the prefix of one at any later step:
+//! it is dropped without changing any result. Everything kept is a genuine
+//! candidate of the full search, scored and ordered exactly as there (the
+//! tree of [`super::search`], exact `f64` costs, the authors' tie order).
+//!
+//! * `L` comes from [`CostModel::bounds`]: for descriptor costs an `f32`
+//!   SIMD distance with a proven error margin.
+//! * `U_i` comes from a forward Viterbi pass over the lower bounds: the best
+//!   walks to the best few end states, re-scored exactly, and kept only if
+//!   they are simple paths (so real candidates). `U_i` is the worst of the
+//!   first `top` such paths, or `+∞` when fewer are found.
+//! * After the search we check `score(top-th kept) ≤ U_i` at every step; it
+//!   implies `T_i ≤ U_i`, so the result is certified. If a check fails the
+//!   route is re-run on the tree engine (counted in [`BoundedPlan::fallbacks`]).
+//!
+//! The floor quirk of the culling formula (`floor(n/100·100)` may be `n−1`,
+//! dropping the worst candidate) needs the full count `n`, which pruning
+//! does not know. While nothing has been pruned the engine applies it
+//! exactly. Afterwards it keeps a few *sentinels*: pruned candidates of the
+//! full search, extended every step, that are worse than every kept
+//! candidate. The quirk drops the single worst candidate of the full
+//! search, which then is not a kept one; the worst sentinel is retired each
+//! step (it might be the one dropped). If no sentinel is worse than the
+//! kept candidates the route falls back to the tree engine.
+//!
+//! The simple-path rule and the turn rules are applied to every kept
+//! candidate exactly as in the tree engine; the bounds may ignore them
+//! (they only get looser), so short cycles are no problem.
+//!
+//! Dense work per route is five passes over `steps × locations` values
+//! (bounds, Viterbi, backward), laid out so that most edges `v → s` become
+//! `p → p+1` in a chain numbering of the locations ([`Layout`]): the passes
+//! are shifted vector operations plus a short list of other edges.
+
+use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
+
+use super::golden::{AreaGraph, turn_bit};
+use super::search::{
+    CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, TurnMode, Workspace, cull,
+    search_route, select_top,
+};
+
+/// How many sentinels are kept.
+const SENTINELS: usize = 8;
+
+/// A location numbering in which most edges go from position `p` to `p+1`
+/// (chains of single-successor locations become runs), with the remaining
+/// edges listed apart.
+pub(crate) struct Layout {
+    /// Position → location.
+    pub(crate) node: Vec<u32>,
+    /// Location → position.
+    pub(crate) pos: Vec<u32>,
+    /// CSR edge index of `node[p] → node[p+1]`, or [`NONE`].
+    pub(crate) chain: Vec<u32>,
+    /// The other edges, by source position.
+    pub(crate) exc: Vec<Exc>,
+    /// The other edges again, by target position, each with its back-pointer
+    /// code (1-based index among the target's other in-edges).
+    pub(crate) exc_in: Vec<(Exc, u8)>,
+    /// Every position has at most 254 other in-edges (codes fit a byte).
+    pub(crate) codes_fit: bool,
+}
+
+/// An edge outside the chains.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Exc {
+    /// Source position.
+    pub(crate) from: u32,
+    /// Target position.
+    pub(crate) to: u32,
+    /// CSR edge index.
+    pub(crate) edge: u32,
+}
+
+impl Layout {
+    /// Builds the chain numbering: each location takes its first successor
+    /// that nobody took yet as its chain successor; chains are laid out from
+    /// their heads, cycles are cut.
+    pub(crate) fn new(graph: &AreaGraph, edge_start: &[u32]) -> Layout {
+        let n = graph.len();
+        let target = |v: usize, e: u32| graph.successors(v as u32)[(e - edge_start[v]) as usize];
+        let mut next = vec![NONE; n];
+        let mut has_pred = vec![false; n];
+        for (v, nx) in next.iter_mut().enumerate() {
+            for (o, &s) in graph.successors(v as u32).iter().enumerate() {
+                if s as usize != v && !has_pred[s as usize] {
+                    has_pred[s as usize] = true;
+                    *nx = edge_start[v] + o as u32;
+                    break;
+                }
+            }
+        }
+        let mut node = Vec::with_capacity(n);
+        let mut placed = vec![false; n];
+        let heads: Vec<usize> = (0..n).filter(|&v| !has_pred[v]).chain(0..n).collect();
+        for h in heads {
+            let mut v = h;
+            while !placed[v] {
+                placed[v] = true;
+                node.push(v as u32);
+                if next[v] == NONE {
+                    break;
+                }
+                v = target(v, next[v]) as usize;
+            }
+        }
+        let mut pos = vec![0u32; n];
+        for (p, &v) in node.iter().enumerate() {
+            pos[v as usize] = p as u32;
+        }
+        let chain: Vec<u32> = (0..n)
+            .map(|p| {
+                let v = node[p] as usize;
+                let e = next[v];
+                if e != NONE && p + 1 < n && node[p + 1] == target(v, e) {
+                    e
+                } else {
+                    NONE
+                }
+            })
+            .collect();
+        let mut exc = Vec::new();
+        for p in 0..n {
+            let v = node[p] as usize;
+            for (o, &s) in graph.successors(v as u32).iter().enumerate() {
+                let e = edge_start[v] + o as u32;
+                if chain[p] != e {
+                    exc.push(Exc {
+                        from: p as u32,
+                        to: pos[s as usize],
+                        edge: e,
+                    });
+                }
+            }
+        }
+        let mut by_to: Vec<Exc> = exc.clone();
+        by_to.sort_by_key(|e| (e.to, e.from, e.edge));
+        let mut exc_in = Vec::with_capacity(by_to.len());
+        let mut codes_fit = true;
+        let mut k = 0usize;
+        for (i, e) in by_to.iter().enumerate() {
+            k = if i > 0 && by_to[i - 1].to == e.to {
+                k + 1
+            } else {
+                0
+            };
+            if k >= 254 {
+                codes_fit = false;
+            }
+            exc_in.push((*e, (k.min(253) + 1) as u8));
+        }
+        Layout {
+            node,
+            pos,
+            chain,
+            exc,
+            exc_in,
+            codes_fit,
+        }
+    }
+}
+
+/// A prepared bounded search: one graph, one cost model, one configuration.
+pub struct BoundedPlan<'a> {
+    sg: &'a SearchGraph<'a>,
+    cost: &'a dyn CostModel,
+    rows: Box<dyn RowBounds + 'a>,
+    cfg: SearchConfig,
+    /// Per turn-bit state (no bit, 0, 1): the penalty of the chain edge
+    /// leaving each position (`+∞`: no chain edge, or forbidden).
+    chain_pen: [Vec<f64>; 3],
+    chain_pen32: [Vec<f32>; 3],
+    /// The same for the other edges (indexed like `Layout::exc`, and for
+    /// `exc_in` by position in that list).
+    exc_pen: [Vec<f64>; 3],
+    exc_in_pen32: [Vec<f32>; 3],
+    fallbacks: AtomicUsize,
+    /// Candidates dropped by the bounds (all routes).
+    pruned: AtomicUsize,
+}
+
+/// Penalty of edge `v → s` under the turn rule, for a step whose query bit
+/// is `qbit`: 0, the soft penalty, or `+∞` (hard, differing bit).
+fn edge_penalty(graph: &AreaGraph, cfg: &SearchConfig, v: u32, s: u32, qbit: Option<bool>) -> f64 {
+    let Some(q) = qbit else { return 0.0 };
+    let differs = turn_bit(graph.yaw(v), graph.yaw(s), cfg.turn_threshold_deg) != q;
+    match cfg.turns {
+        TurnMode::Hard if differs => f64::INFINITY,
+        TurnMode::Soft(p) if differs => p,
+        _ => 0.0,
+    }
+}
+
+const QSTATES: [Option<bool>; 3] = [None, Some(false), Some(true)];
+
+fn qstate(turns: &[bool], i: usize) -> usize {
+    match turns.get(i) {
+        None => 0,
+        Some(false) => 1,
+        Some(true) => 2,
+    }
+}
+
+impl<'a> BoundedPlan<'a> {
+    /// Prepares the bounded engine, or `None` where it does not apply
+    /// (culling below 100 %, top 0, or a graph whose layout does not fit).
+    pub fn new(
+        sg: &'a SearchGraph<'a>,
+        cost: &'a dyn CostModel,
+        cfg: &SearchConfig,
+    ) -> Option<BoundedPlan<'a>> {
+        let lay = &sg.layout;
+        if cfg.keep_pct < 100.0 || cfg.top == 0 || !lay.codes_fit || sg.graph.is_empty() {
+            return None;
+        }
+        if let TurnMode::Soft(p) = cfg.turns
+            && !(p.is_finite() && p >= 0.0)
+        {
+            return None;
+        }
+        let graph = sg.graph;
+        let n = graph.len();
+        let src = |e: &Exc| lay.node[e.from as usize];
+        let dst = |e: &Exc| lay.node[e.to as usize];
+        let mut chain_pen: [Vec<f64>; 3] = Default::default();
+        let mut exc_pen: [Vec<f64>; 3] = Default::default();
+        let mut exc_in_pen32: [Vec<f32>; 3] = Default::default();
+        for (k, &qbit) in QSTATES.iter().enumerate() {
+            chain_pen[k] = (0..n)
+                .map(|p| {
+                    if lay.chain[p] == NONE {
+                        f64::INFINITY
+                    } else {
+                        edge_penalty(graph, cfg, lay.node[p], lay.node[p + 1], qbit)
+                    }
+                })
+                .collect();
+            exc_pen[k] = lay
+                .exc
+                .iter()
+                .map(|e| edge_penalty(graph, cfg, src(e), dst(e), qbit))
+                .collect();
+            exc_in_pen32[k] = lay
+                .exc_in
+                .iter()
+                .map(|(e, _)| edge_penalty(graph, cfg, src(e), dst(e), qbit) as f32)
+                .collect();
+        }
+        let chain_pen32 = chain_pen
+            .clone()
+            .map(|v| v.into_iter().map(|x| x as f32).collect());
+        Some(BoundedPlan {
+            sg,
+            cost,
+            rows: cost.bounds(&lay.node),
+            cfg: *cfg,
+            chain_pen,
+            chain_pen32,
+            exc_pen,
+            exc_in_pen32,
+            fallbacks: AtomicUsize::new(0),
+            pruned: AtomicUsize::new(0),
+        })
+    }
+
+    /// How many routes so far could not be certified and were re-run on the
+    /// tree engine.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks.load(AtOrd::Relaxed)
+    }
+
+    /// How many candidates the bounds dropped so far (all routes, certified
+    /// or not).
+    pub fn pruned(&self) -> usize {
+        self.pruned.load(AtOrd::Relaxed)
+    }
+
+    /// Searches one route: exactly [`search_route`]'s ranks (and, when
+    /// recorded, top candidates).
+    pub fn search_route(&self, query: Query<'_>, ws: &mut Workspace) -> Vec<Rank> {
+        if query.route.is_empty() {
+            ws.tops.clear();
+            return Vec::new();
+        }
+        match self.try_route(query, ws) {
+            Some(r) => r,
+            None => {
+                self.fallbacks.fetch_add(1, AtOrd::Relaxed);
+                search_route(self.sg, self.cost, &self.cfg, query, ws)
+            }
+        }
+    }
+
+    /// The bounded search; `None` when the result cannot be certified.
+    fn try_route(&self, query: Query<'_>, ws: &mut Workspace) -> Option<Vec<Rank>> {
+        let n = self.sg.graph.len();
+        let len = query.route.len();
+        let b = &mut ws.bounded;
+        b.prepare(n, len);
+        for (i, &q) in query.route.iter().enumerate() {
+            self.rows.row(i, q, &mut b.lb[i * n..(i + 1) * n]);
+        }
+        b.qs.clear();
+        b.qs.extend((0..len).map(|i| qstate(query.turns, i) as u8));
+        let k2 = 2 * self.cfg.top + 2;
+        viterbi(self, b, n, len, k2);
+        self.upper_bounds(query, b, n, len);
+        backward(self, b, n, len);
+        self.forward(query, ws)
+    }
+
+    /// `U_i` from the Viterbi candidates: the worst exact score of the
+    /// first `top` that are simple paths, or `+∞`.
+    fn upper_bounds(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+        b.u.clear();
+        b.walks.reset();
+        b.costs.reset();
+        for i in 0..len {
+            let (s0, s1) = (b.cand_start[i], b.cand_start[i + 1]);
+            let mut found = 0;
+            let mut worst = f64::NEG_INFINITY;
+            for c in s0..s1 {
+                let p = b.cands[c].1;
+                let (ok, score) = self.walk(query, b, n, i, p);
+                if ok {
+                    found += 1;
+                    worst = worst.max(score);
+                    if found == self.cfg.top {
+                        break;
+                    }
+                }
+            }
+            b.u.push(if found == self.cfg.top {
+                worst
+            } else {
+                f64::INFINITY
+            });
+        }
+    }
+
+    /// The Viterbi walk ending at position `p` at step `i`: whether it is a
+    /// simple path, and its exact score (memoised).
+    fn walk(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, i: usize, p: u32) -> (bool, f64) {
+        let key = ((i as u64) << 32) | u64::from(p);
+        if let Some(w) = b.walks.get(key) {
+            return w;
+        }
+        let lay = &self.sg.layout;
+        let w = lay.node[p as usize];
+        let r = if i == 0 {
+            (true, b.exact(self.cost, 0, query.route[0], w))
+        } else {
+            let (pp, e) = pred(lay, &b.bp[i * n..(i + 1) * n], p);
+            let (ok, base) = if pp == NONE {
+                (false, 0.0)
+            } else {
+                self.walk(query, b, n, i - 1, pp)
+            };
+            if !ok {
+                (false, 0.0)
+            } else {
+                let v = lay.node[pp as usize];
+                // A walk of i locations (i-1 edges) can contain w only if
+                // w reaches v in fewer than i edges (as in the tree engine).
+                let repeats = (self.sg.back_dist[e as usize] as usize) < i
+                    && on_walk(lay, &b.bp, n, i - 1, pp, w);
+                let qbit = query.turns.get(i - 1).copied();
+                let pen = edge_penalty(self.sg.graph, &self.cfg, v, w, qbit);
+                if repeats || pen.is_infinite() {
+                    (false, 0.0)
+                } else {
+                    let d = b.exact(self.cost, i, query.route[i], w);
+                    let inc = if pen != 0.0 { pen + d } else { d };
+                    (true, base + inc)
+                }
+            }
+        };
+        b.walks.insert(key, r);
+        r
+    }
+
+    /// The pruned search on the candidate tree.
+    fn forward(&self, query: Query<'_>, ws: &mut Workspace) -> Option<Vec<Rank>> {
+        let sg = self.sg;
+        let graph = sg.graph;
+        let lay = &sg.layout;
+        let cfg = &self.cfg;
+        let n = graph.len();
+        let len = query.route.len();
+        let t_deg = cfg.turn_threshold_deg;
+        let Workspace {
+            tree,
+            record_tops,
+            tops,
+            bounded: b,
+            ..
+        } = ws;
+        tops.clear();
+        tree.clear();
+        let umax =
+            b.u.iter()
+                .filter(|u| u.is_finite())
+                .fold(0.0f64, |a, &u| a.max(u.abs()));
+        let slack = 1e-7 * (1.0 + umax);
+        let BoundedWs {
+            lb,
+            g,
+            ok,
+            u,
+            costs,
+            cur,
+            next,
+            sent,
+            pool,
+            top,
+            ..
+        } = b;
+        cur.clear();
+        sent.clear();
+        pool.clear();
+        let mut complete = true;
+        // Step 0: the roots that pass, and a few pruned ones as sentinels.
+        let q0 = query.route[0];
+        for p in 0..n {
+            let v = lay.node[p];
+            let gp = f64::from(g[p]) + slack;
+            let l = f64::from(lb[p]);
+            if l > gp {
+                complete = false;
+                offer(
+                    pool,
+                    Pend {
+                        parent: NONE,
+                        loc: v,
+                        ord: 0,
+                        score: l,
+                        exact: false,
+                        pri: ok[p],
+                    },
+                );
+                continue;
+            }
+            let c = costs_exact(costs, self.cost, 0, q0, v);
+            if c <= gp {
+                cur.push(tree.push(v, NONE, c, 0));
+            } else {
+                complete = false;
+                offer(
+                    pool,
+                    Pend {
+                        parent: NONE,
+                        loc: v,
+                        ord: 0,
+                        score: c,
+                        exact: true,
+                        pri: ok[p],
+                    },
+                );
+            }
+        }
+        let mut dropped = n - cur.len();
+        self.adopt(query, 0, tree, costs, pool, sent);
+        let mut ranks = Vec::with_capacity(len);
+        for i in 0..len {
+            let m = i + 1;
+            if complete {
+                cull(tree, cur, cfg.kept(cur.len()));
+            } else if let Some(&worst) = cur.iter().max_by(|&&a, &&b| tree.cmp(a, b)) {
+                // Certify: a sentinel (a candidate of the full search) is
+                // worse than every kept candidate.
+                let s = sent.iter().copied().max_by(|&a, &b| tree.cmp(a, b))?;
+                if tree.cmp(s, worst) != std::cmp::Ordering::Greater {
+                    return None;
+                }
+            }
+            select_top(tree, cur, cfg.top, top);
+            if !complete && (top.len() < cfg.top || tree.score[top[cfg.top - 1] as usize] > u[i]) {
+                return None;
+            }
+            let rank = top
+                .iter()
+                .position(|&c| tree.matches(c, query.route, m, cfg.window))
+                .map_or(0, |k| (k + 1) as Rank);
+            ranks.push(rank);
+            if *record_tops {
+                tops.push(top.iter().map(|&c| tree.path(c)).collect());
+            }
+            if m == len {
+                break;
+            }
+            let qn = query.route[m];
+            let qbit = query.turns.get(m - 1).copied();
+            let (gi, li, oki) = (
+                &g[m * n..(m + 1) * n],
+                &lb[m * n..(m + 1) * n],
+                &ok[m * n..],
+            );
+            next.clear();
+            pool.clear();
+            let mut pruned = false;
+            for &c in cur.iter() {
+                let ci = c as usize;
+                let v = tree.loc[ci];
+                let base = tree.score[ci];
+                let e0 = sg.edge_start[v as usize] as usize;
+                for (o, &s) in graph.successors(v).iter().enumerate() {
+                    if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
+                        continue;
+                    }
+                    let mut penalty = None;
+                    let differs = |q: bool| turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q;
+                    match (cfg.turns, qbit) {
+                        (TurnMode::Hard, Some(q)) if differs(q) => continue,
+                        (TurnMode::Soft(p), Some(q)) if differs(q) => penalty = Some(p),
+                        _ => {}
+                    }
+                    let p2 = lay.pos[s as usize] as usize;
+                    let gp = f64::from(gi[p2]) + slack;
+                    let lower = base + (penalty.unwrap_or(0.0) + f64::from(li[p2]));
+                    let pend = |score: f64, exact: bool| Pend {
+                        parent: c,
+                        loc: s,
+                        ord: o as u8,
+                        score,
+                        exact,
+                        pri: oki[p2],
+                    };
+                    if lower > gp {
+                        pruned = true;
+                        dropped += 1;
+                        offer(pool, pend(lower, false));
+                        continue;
+                    }
+                    let d = costs_exact(costs, self.cost, m, qn, s);
+                    let sc = base + penalty.map_or(d, |p| p + d);
+                    if sc <= gp {
+                        next.push(tree.push(s, c, sc, o as u8));
+                    } else {
+                        pruned = true;
+                        dropped += 1;
+                        offer(pool, pend(sc, true));
+                    }
+                }
+            }
+            // Sentinels: all but the worst go on (the worst may be the one
+            // the quirk drops).
+            if let Some(worst) = sent.iter().copied().max_by(|&a, &b| tree.cmp(a, b)) {
+                for k in 0..sent.len() {
+                    let c = sent[k];
+                    if c == worst {
+                        continue;
+                    }
+                    let ci = c as usize;
+                    let v = tree.loc[ci];
+                    let base = tree.score[ci];
+                    let e0 = sg.edge_start[v as usize] as usize;
+                    for (o, &s) in graph.successors(v).iter().enumerate() {
+                        if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
+                            continue;
+                        }
+                        let pen = edge_penalty(graph, cfg, v, s, qbit);
+                        if pen.is_infinite() {
+                            continue;
+                        }
+                        let d = costs_exact(costs, self.cost, m, qn, s);
+                        let sc = base + if pen != 0.0 { pen + d } else { d };
+                        let p2 = lay.pos[s as usize] as usize;
+                        offer(
+                            pool,
+                            Pend {
+                                parent: c,
+                                loc: s,
+                                ord: o as u8,
+                                score: sc,
+                                exact: true,
+                                pri: oki[p2],
+                            },
+                        );
+                    }
+                }
+            }
+            if pruned {
+                complete = false;
+            }
+            self.adopt(query, m, tree, costs, pool, sent);
+            std::mem::swap(cur, next);
+        }
+        self.pruned.fetch_add(dropped, AtOrd::Relaxed);
+        Some(ranks)
+    }
+
+    /// Makes the pooled candidates the new sentinels (scoring them exactly).
+    fn adopt(
+        &self,
+        query: Query<'_>,
+        step: usize,
+        tree: &mut super::search::Tree,
+        costs: &mut StampMap<f64>,
+        pool: &mut Vec<Pend>,
+        sent: &mut Vec<u32>,
+    ) {
+        sent.clear();
+        for p in pool.drain(..) {
+            let score = if p.exact {
+                p.score
+            } else {
+                let d = costs_exact(costs, self.cost, step, query.route[step], p.loc);
+                if p.parent == NONE {
+                    d
+                } else {
+                    let v = tree.loc[p.parent as usize];
+                    let qbit = query.turns.get(step - 1).copied();
+                    let pen = edge_penalty(self.sg.graph, &self.cfg, v, p.loc, qbit);
+                    tree.score[p.parent as usize] + if pen != 0.0 { pen + d } else { d }
+                }
+            };
+            sent.push(tree.push(p.loc, p.parent, score, p.ord));
+        }
+    }
+}
+
+/// A pruned candidate offered as a sentinel.
+#[derive(Debug, Clone, Copy)]
+struct Pend {
+    parent: u32,
+    loc: u32,
+    ord: u8,
+    /// Exact score, or a lower bound of it when `!exact`.
+    score: f64,
+    exact: bool,
+    /// 1 when a walk to the last step exists from here.
+    pri: u8,
+}
+
+/// Keeps the [`SENTINELS`] best offers: those that can go on to the last
+/// step first, then the highest scores (the likeliest to stay the worst).
+fn offer(pool: &mut Vec<Pend>, p: Pend) {
+    let better = |a: &Pend, b: &Pend| (a.pri, a.score) > (b.pri, b.score);
+    if pool.len() == SENTINELS {
+        let (wi, w) = pool
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                (a.1.pri, a.1.score)
+                    .partial_cmp(&(b.1.pri, b.1.score))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+            .map(|(i, w)| (i, *w))
+            .expect("non-empty");
+        if better(&p, &w) {
+            pool[wi] = p;
+        }
+    } else {
+        pool.push(p);
+    }
+}
+
+fn costs_exact(
+    memo: &mut StampMap<f64>,
+    model: &dyn CostModel,
+    step: usize,
+    q: u32,
+    v: u32,
+) -> f64 {
+    let key = ((step as u64) << 32) | u64::from(v);
+    if let Some(c) = memo.get(key) {
+        return c;
+    }
+    let c = model.cost(step, q, v);
+    memo.insert(key, c);
+    c
+}
+
+/// The back-pointer of position `p` (one step): the predecessor position
+/// and the edge, or `(NONE, NONE)`.
+fn pred(lay: &Layout, bp_row: &[u8], p: u32) -> (u32, u32) {
+    let code = bp_row[p as usize];
+    if code == 0 {
+        if p == 0 || lay.chain[p as usize - 1] == NONE {
+            return (NONE, NONE);
+        }
+        (p - 1, lay.chain[p as usize - 1])
+    } else {
+        let start = lay.exc_in.partition_point(|(e, _)| e.to < p);
+        let (e, _) = lay.exc_in[start + code as usize - 1];
+        (e.from, e.edge)
+    }
+}
+
+/// Whether location `w` is on the Viterbi walk ending at position `p` at step `i`.
+fn on_walk(lay: &Layout, bp: &[u8], n: usize, mut i: usize, mut p: u32, w: u32) -> bool {
+    loop {
+        if lay.node[p as usize] == w {
+            return true;
+        }
+        if i == 0 {
+            return false;
+        }
+        let (pp, _) = pred(lay, &bp[i * n..(i + 1) * n], p);
+        if pp == NONE {
+            return false;
+        }
+        p = pp;
+        i -= 1;
+    }
+}
+
+/// Buffers of the bounded engine (inside [`Workspace`]).
+#[derive(Default)]
+pub(crate) struct BoundedWs {
+    /// Lower bounds, `len × n`, by position.
+    lb: Vec<f32>,
+    /// `g_i` rounded up to `f32`, `len × n`.
+    g: Vec<f32>,
+    /// 1 where a walk to the last step exists, `len × n`.
+    ok: Vec<u8>,
+    /// Viterbi back-pointer codes, `len × n`.
+    bp: Vec<u8>,
+    fa: Vec<f32>,
+    fb: Vec<f32>,
+    ga: Vec<f64>,
+    gb: Vec<f64>,
+    t: Vec<f64>,
+    qs: Vec<u8>,
+    cands: Vec<(f32, u32)>,
+    cand_start: Vec<usize>,
+    u: Vec<f64>,
+    costs: StampMap<f64>,
+    walks: StampMap<(bool, f64)>,
+    cur: Vec<u32>,
+    next: Vec<u32>,
+    sent: Vec<u32>,
+    pool: Vec<Pend>,
+    top: Vec<u32>,
+}
+
+impl BoundedWs {
+    fn prepare(&mut self, n: usize, len: usize) {
+        let cells = n * len;
+        for v in [&mut self.lb, &mut self.g] {
+            v.resize(cells, 0.0);
+        }
+        self.ok.resize(cells, 0);
+        self.bp.resize(cells, 0);
+        for v in [&mut self.fa, &mut self.fb] {
+            v.resize(n, 0.0);
+        }
+        for v in [&mut self.ga, &mut self.gb, &mut self.t] {
+            v.resize(n, 0.0);
+        }
+    }
+
+    fn exact(&mut self, model: &dyn CostModel, step: usize, q: u32, v: u32) -> f64 {
+        costs_exact(&mut self.costs, model, step, q, v)
+    }
+}
+
+/// A small open-addressing map from `u64` keys, cleared in O(1) by a
+/// generation stamp.
+pub(crate) struct StampMap<V> {
+    keys: Vec<u64>,
+    vals: Vec<V>,
+    stamp: Vec<u32>,
+    generation: u32,
+    len: usize,
+}
+
+impl<V> Default for StampMap<V> {
+    fn default() -> Self {
+        StampMap {
+            keys: Vec::new(),
+            vals: Vec::new(),
+            stamp: Vec::new(),
+            generation: 1,
+            len: 0,
+        }
+    }
+}
+
+impl<V: Copy + Default> StampMap<V> {
+    fn reset(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        self.len = 0;
+        if self.keys.is_empty() {
+            self.grow(1 << 10);
+        }
+    }
+
+    fn grow(&mut self, cap: usize) {
+        let old: Vec<(u64, V)> = (0..self.keys.len())
+            .filter(|&i| self.stamp[i] == self.generation)
+            .map(|i| (self.keys[i], self.vals[i]))
+            .collect();
+        self.keys = vec![0; cap];
+        self.vals = vec![V::default(); cap];
+        self.stamp = vec![0; cap];
+        self.len = 0;
+        for (k, v) in old {
+            self.insert(k, v);
+        }
+    }
+
+    #[inline]
+    fn slot(&self, k: u64) -> usize {
+        (k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize & (self.keys.len() - 1)
+    }
+
+    fn get(&self, k: u64) -> Option<V> {
+        let mask = self.keys.len() - 1;
+        let mut i = self.slot(k);
+        while self.stamp[i] == self.generation {
+            if self.keys[i] == k {
+                return Some(self.vals[i]);
+            }
+            i = (i + 1) & mask;
+        }
+        None
+    }
+
+    fn insert(&mut self, k: u64, v: V) {
+        if 2 * (self.len + 1) > self.keys.len() {
+            self.grow(self.keys.len() * 2);
+        }
+        let mask = self.keys.len() - 1;
+        let mut i = self.slot(k);
+        while self.stamp[i] == self.generation {
+            if self.keys[i] == k {
+                self.vals[i] = v;
+                return;
+            }
+            i = (i + 1) & mask;
+        }
+        self.stamp[i] = self.generation;
+        self.keys[i] = k;
+        self.vals[i] = v;
+        self.len += 1;
+    }
+}
+
+// ---------------------------------------------------------------------
+// Dense passes. Each has a portable body (`#[inline(always)]`) and, on
+// x86-64, an AVX2+FMA copy chosen at run time.
+
+/// Whether the AVX2+FMA copies can run on this CPU.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
+macro_rules! dispatch {
+    ($name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2() {
+                // SAFETY: the CPU supports AVX2 and FMA (checked just above),
+                // which is all `$avx` requires.
+                unsafe { $avx($($arg),*) };
+                return;
+            }
+            $body($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $avx($($arg: $ty),*) {
+            $body($($arg),*)
+        }
+    };
+}
+
+dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize));
+dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize));
+
+/// The `k` smallest finite values of `row` with their positions, ascending
+/// (ties by position), appended to `out`.
+#[inline(always)]
+fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>) {
+    let start = out.len();
+    let mut thresh = f32::INFINITY;
+    for (ci, chunk) in row.chunks(64).enumerate() {
+        let mut acc = [f32::INFINITY; 8];
+        let mut it = chunk.chunks_exact(8);
+        for c in &mut it {
+            for j in 0..8 {
+                acc[j] = if c[j] < acc[j] { c[j] } else { acc[j] };
+            }
+        }
+        let mut mn = acc
+            .iter()
+            .fold(f32::INFINITY, |a, &x| if x < a { x } else { a });
+        for &x in it.remainder() {
+            if x < mn {
+                mn = x;
+            }
+        }
+        if mn >= thresh {
+            continue;
+        }
+        for (j, &x) in chunk.iter().enumerate() {
+            if x < thresh {
+                let at = start + out[start..].partition_point(|&(y, _)| y <= x);
+                out.insert(at, (x, (ci * 64 + j) as u32));
+                if out.len() - start > k {
+                    out.pop();
+                }
+                if out.len() - start == k {
+                    thresh = out[out.len() - 1].0;
+                }
+            }
+        }
+    }
+}
+
+/// Forward Viterbi over the lower bounds (walks, hard turns respected):
+/// back-pointers and each step's `k` best end positions.
+#[inline(always)]
+fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize) {
+    let lay = &plan.sg.layout;
+    let BoundedWs {
+        lb,
+        bp,
+        fa,
+        fb,
+        qs,
+        cands,
+        cand_start,
+        ..
+    } = b;
+    cands.clear();
+    cand_start.clear();
+    cand_start.push(0);
+    fa.copy_from_slice(&lb[..n]);
+    smallest(fa, k, cands);
+    cand_start.push(cands.len());
+    for i in 1..len {
+        let qk = qs[i - 1] as usize;
+        let pen = &plan.chain_pen32[qk][..n];
+        let li = &lb[i * n..(i + 1) * n];
+        let bpi = &mut bp[i * n..(i + 1) * n];
+        fb[0] = f32::INFINITY;
+        for ((o, &f), &pe) in fb[1..n].iter_mut().zip(&fa[..n - 1]).zip(&pen[..n - 1]) {
+            *o = f + pe;
+        }
+        bpi.fill(0);
+        let epen = &plan.exc_in_pen32[qk];
+        for (j, &(e, code)) in lay.exc_in.iter().enumerate() {
+            let val = fa[e.from as usize] + epen[j];
+            let t = e.to as usize;
+            if val < fb[t] {
+                fb[t] = val;
+                bpi[t] = code;
+            }
+        }
+        for (o, &l) in fb.iter_mut().zip(li) {
+            *o += l;
+        }
+        smallest(fb, k, cands);
+        cand_start.push(cands.len());
+        std::mem::swap(fa, fb);
+    }
+}
+
+/// `f32` not below `x` (for finite `x`; infinities pass through).
+#[inline(always)]
+fn up_f32(x: f64) -> f32 {
+    let f = x as f32;
+    f + f.abs() * (1.0 / 4_194_304.0) + 1e-30
+}
+
+/// The backward max-plus pass (`g`) and the walk-existence rows (`ok`).
+#[inline(always)]
+fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+    let lay = &plan.sg.layout;
+    let BoundedWs {
+        lb,
+        g,
+        ok,
+        ga,
+        gb,
+        t,
+        qs,
+        u,
+        ..
+    } = b;
+    // No pruning at or before the last step whose U is unknown.
+    let inf_until = u.iter().rposition(|x| !x.is_finite());
+    let last = len - 1;
+    ok[last * n..].fill(1);
+    let finite_last = inf_until.is_none_or(|k| k < last);
+    if finite_last {
+        ga.fill(u[last]);
+        for (o, &x) in g[last * n..].iter_mut().zip(ga.iter()) {
+            *o = up_f32(x);
+        }
+    } else {
+        g[last * n..].fill(f32::INFINITY);
+    }
+    for i in (0..last).rev() {
+        let qk = qs[i] as usize;
+        // Existence.
+        {
+            let (lo, hi) = ok.split_at_mut((i + 1) * n);
+            let (oki, okn) = (&mut lo[i * n..], &hi[..n]);
+            let pen = &plan.chain_pen[qk];
+            for ((o, &nx), &pe) in oki[..n - 1].iter_mut().zip(&okn[1..]).zip(&pen[..n - 1]) {
+                *o = u8::from(pe != f64::INFINITY) & nx;
+            }
+            oki[n - 1] = 0;
+            let epen = &plan.exc_pen[qk];
+            for (e, &pe) in lay.exc.iter().zip(epen) {
+                if pe != f64::INFINITY && okn[e.to as usize] != 0 {
+                    oki[e.from as usize] = 1;
+                }
+            }
+        }
+        if inf_until.is_some_and(|k| i <= k) {
+            g[i * n..(i + 1) * n].fill(f32::INFINITY);
+            continue;
+        }
+        let ui = u[i];
+        let l1 = &lb[(i + 1) * n..(i + 2) * n];
+        for ((o, &gx), &l) in t.iter_mut().zip(ga.iter()).zip(l1) {
+            *o = gx - f64::from(l);
+        }
+        let pen = &plan.chain_pen[qk];
+        for ((o, &tx), &pe) in gb[..n - 1].iter_mut().zip(&t[1..]).zip(&pen[..n - 1]) {
+            let v = tx - pe;
+            *o = if v > ui { v } else { ui };
+        }
+        gb[n - 1] = ui;
+        let epen = &plan.exc_pen[qk];
+        for (e, &pe) in lay.exc.iter().zip(epen) {
+            let v = t[e.to as usize] - pe;
+            let f = e.from as usize;
+            if v > gb[f] {
+                gb[f] = v;
+            }
+        }
+        for (o, &x) in g[i * n..(i + 1) * n].iter_mut().zip(gb.iter()) {
+            *o = up_f32(x);
+        }
+        std::mem::swap(ga, gb);
+    }
+}

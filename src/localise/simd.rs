@@ -1,0 +1,200 @@
+//! Vectorised lower bounds of descriptor cost rows for the bounded engine
+//! ([`super::bounded`]): one query descriptor against every map descriptor.
+//!
+//! The map descriptors are stored transposed (dimension-major) in the
+//! engine's position order, so the inner loops run over positions and
+//! vectorise. Each kernel has a portable body and, on x86-64, an AVX2 copy
+//! chosen at run time.
+
+use super::golden::Descriptors;
+use super::search::RowBounds;
+
+macro_rules! dispatch {
+    ($name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if super::bounded::has_avx2() {
+                // SAFETY: the CPU supports AVX2 and FMA (checked just above),
+                // which is all `$avx` requires.
+                unsafe { $avx($($arg),*) };
+                return;
+            }
+            $body($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $avx($($arg: $ty),*) {
+            $body($($arg),*)
+        }
+    };
+}
+
+/// Euclidean distance lower bounds from `f32` dot products:
+/// `d² = |x|² + |y|² − 2x·y`. In `f32` the dot product of `D ≤ 64` terms
+/// errs by at most `γ_D·Σ|x_k y_k| ≤ γ_D·(|x|²+|y|²)/2` (`γ_D ≈ D·2⁻²⁴`),
+/// the sums by a few `2⁻²⁴(|x|²+|y|²)`; subtracting `10⁻⁵(|x|²+|y|²)`
+/// before the square root and shrinking by `10⁻⁶` after it leaves a bound
+/// that is never above the exact `f64` distance.
+pub struct EuclidRows<'a> {
+    image: &'a Descriptors,
+    n: usize,
+    /// `dim × n`, position-major within each dimension.
+    tmap: Vec<f32>,
+    /// `|y|²` per position.
+    norms: Vec<f32>,
+}
+
+impl<'a> EuclidRows<'a> {
+    /// Transposes `map` into the position order `order`.
+    pub fn new(image: &'a Descriptors, map: &Descriptors, order: &[u32]) -> EuclidRows<'a> {
+        let n = order.len();
+        let dim = map.dim;
+        let mut tmap = vec![0f32; dim * n];
+        let mut norms = Vec::with_capacity(n);
+        for (p, &v) in order.iter().enumerate() {
+            let row = map.row(v as usize);
+            for (d, &x) in row.iter().enumerate() {
+                tmap[d * n + p] = x;
+            }
+            norms.push(
+                row.iter()
+                    .map(|&x| f64::from(x) * f64::from(x))
+                    .sum::<f64>() as f32,
+            );
+        }
+        EuclidRows {
+            image,
+            n,
+            tmap,
+            norms,
+        }
+    }
+}
+
+impl RowBounds for EuclidRows<'_> {
+    fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
+        let x = self.image.row(q as usize);
+        let nx = x.iter().map(|&a| f64::from(a) * f64::from(a)).sum::<f64>() as f32;
+        if x.len() > 64 {
+            // The margin above is proven for up to 64 dimensions.
+            let d = x.len() as f32;
+            euclid(
+                x,
+                nx,
+                &self.tmap,
+                &self.norms,
+                self.n,
+                out,
+                1e-5 * d / 64.0 + 1e-5,
+            );
+        } else {
+            euclid(x, nx, &self.tmap, &self.norms, self.n, out, 1e-5);
+        }
+    }
+}
+
+dispatch!(euclid, euclid_avx2, euclid_body, (x: &[f32], nx: f32, tmap: &[f32], norms: &[f32], n: usize, out: &mut [f32], rel: f32));
+
+#[inline(always)]
+fn euclid_body(
+    x: &[f32],
+    nx: f32,
+    tmap: &[f32],
+    norms: &[f32],
+    n: usize,
+    out: &mut [f32],
+    rel: f32,
+) {
+    let out = &mut out[..n];
+    out.fill(0.0);
+    let mut chunks = x.chunks_exact(4);
+    let mut d = 0;
+    for c in &mut chunks {
+        let col = |k: usize| &tmap[(d + k) * n..(d + k + 1) * n];
+        let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
+        let (x0, x1, x2, x3) = (c[0], c[1], c[2], c[3]);
+        for ((((o, &a), &b), &e), &f) in out.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+            *o += (x0 * a + x1 * b) + (x2 * e + x3 * f);
+        }
+        d += 4;
+    }
+    for &xd in chunks.remainder() {
+        let c0 = &tmap[d * n..(d + 1) * n];
+        for (o, &a) in out.iter_mut().zip(c0) {
+            *o += xd * a;
+        }
+        d += 1;
+    }
+    for (o, &ny) in out.iter_mut().zip(&norms[..n]) {
+        let s = nx + ny;
+        let t = s - 2.0 * *o - rel * s;
+        let t = if t > 0.0 { t } else { 0.0 };
+        *o = t.sqrt() * (1.0 - 1e-6);
+    }
+}
+
+/// Exact Hamming costs of `{0, 1}` descriptors with at most 64 bits, by
+/// XOR and bit count (exact, so also a bound).
+pub struct HammingRows<'a> {
+    image: &'a Descriptors,
+    /// Bits of each map row by position, when they fit a byte.
+    bytes: Vec<u8>,
+    /// Bits of each map row by position (more than 8 bits).
+    words: Vec<u64>,
+}
+
+fn pack(row: &[f32]) -> u64 {
+    row.iter()
+        .enumerate()
+        .fold(0u64, |w, (k, &x)| w | (u64::from(x == 1.0) << k))
+}
+
+impl<'a> HammingRows<'a> {
+    /// `None` unless every value is 0 or 1 and there are at most 64 bits.
+    pub fn new(
+        image: &'a Descriptors,
+        map: &Descriptors,
+        order: &[u32],
+    ) -> Option<HammingRows<'a>> {
+        let binary = |d: &Descriptors| d.data.iter().all(|&x| x == 0.0 || x == 1.0);
+        if map.dim > 64 || image.dim != map.dim || !binary(image) || !binary(map) {
+            return None;
+        }
+        let words: Vec<u64> = order.iter().map(|&v| pack(map.row(v as usize))).collect();
+        if map.dim <= 8 {
+            Some(HammingRows {
+                image,
+                bytes: words.iter().map(|&w| w as u8).collect(),
+                words: Vec::new(),
+            })
+        } else {
+            Some(HammingRows {
+                image,
+                bytes: Vec::new(),
+                words,
+            })
+        }
+    }
+}
+
+impl RowBounds for HammingRows<'_> {
+    fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
+        let x = pack(self.image.row(q as usize));
+        if self.words.is_empty() {
+            hamming8(x as u8, &self.bytes, out);
+        } else {
+            for (o, &w) in out.iter_mut().zip(&self.words) {
+                *o = (x ^ w).count_ones() as f32;
+            }
+        }
+    }
+}
+
+dispatch!(hamming8, hamming8_avx2, hamming8_body, (x: u8, bytes: &[u8], out: &mut [f32]));
+
+#[inline(always)]
+fn hamming8_body(x: u8, bytes: &[u8], out: &mut [f32]) {
+    for (o, &w) in out.iter_mut().zip(bytes) {
+        *o = f32::from((x ^ w).count_ones() as u8);
+    }
+}
