@@ -11,8 +11,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 
 use yah::localise::cost::DescriptorCost;
 use yah::localise::golden::GoldenArea;
-use yah::localise::{Engine, localise_engine};
 use yah::localise::search::{SearchConfig, SearchGraph, TurnMode};
+use yah::localise::{Engine, localise_engine};
 
 fn golden_dir() -> Option<PathBuf> {
     let shared = std::env::var_os("YAH_SHARED")
@@ -58,15 +58,7 @@ fn bench(c: &mut Criterion) {
             }
             g.bench_function(format!("{name}/{tag}"), |b| {
                 b.iter(|| {
-                    localise_engine(
-                        &sg,
-                        &area.routes,
-                        Some(&turns),
-                        &cost,
-                        &cfg,
-                        &name,
-                        engine,
-                    )
+                    localise_engine(&sg, &area.routes, Some(&turns), &cost, &cfg, &name, engine)
                 })
             });
         }
@@ -74,5 +66,10 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+// No plots: plotters needs system fonts, which headless machines may lack.
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bench
+}
 criterion_main!(benches);

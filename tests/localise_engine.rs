@@ -241,3 +241,75 @@ fn bounded_engine_mostly_certifies() {
         "pruning rarely applied: {pruned_cases} of {runs}"
     );
 }
+
+/// A cost model with edge costs and many ties: small integers from the
+/// previous and current locations.
+struct EdgeTieCost;
+
+impl yah::localise::search::CostModel for EdgeTieCost {
+    fn cost(&self, step: usize, q: u32, v: u32) -> f64 {
+        f64::from((q * 3 + v * 5 + step as u32) % 3)
+    }
+    fn edge_costs(&self) -> bool {
+        true
+    }
+    fn edge_cost(&self, step: usize, q_prev: u32, q: u32, u: u32, v: u32) -> f64 {
+        f64::from((q_prev + q * 3 + u * 7 + v * 5 + step as u32) % 4)
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    /// Edge costs (the AR model's kind): the tree engine equals brute force,
+    /// and the bounded engine declines them.
+    #[test]
+    fn edge_costs_equal_brute_force(c in case()) {
+        let graph = graph_of(&c);
+        let route = route_of(&graph, &c.walk);
+        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let q = Query { route: &route, turns: &turns };
+        let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &c.cfg, q);
+        let sg = SearchGraph::new(&graph, route.len());
+        prop_assert!(BoundedPlan::new(&sg, &EdgeTieCost, &c.cfg).is_none());
+        let mut ws = Workspace::default();
+        ws.record_tops = true;
+        let got = search_route(&sg, &EdgeTieCost, &c.cfg, q, &mut ws);
+        prop_assert_eq!(got, want);
+        prop_assert_eq!(&ws.tops, &want_tops);
+    }
+}
+
+/// The AR model's calibration recovers the autocorrelation of a synthetic
+/// residual process `r_i = ρ r_{i−1} + e_i`.
+#[test]
+fn ar_calibration_recovers_rho() {
+    use rand::{Rng, SeedableRng};
+    use yah::localise::cost::ResidualArCost;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let (n, dim, rho) = (4000usize, 8usize, 0.6f64);
+    let mut image = Vec::with_capacity(n * dim);
+    let mut map = Vec::with_capacity(n * dim);
+    let mut r = vec![0.0f64; dim];
+    for _ in 0..n {
+        for x in r.iter_mut() {
+            *x = rho * *x + rng.random_range(-1.0..1.0);
+        }
+        for &x in &r {
+            let y: f64 = rng.random_range(-5.0..5.0);
+            map.push(y as f32);
+            image.push((y + x) as f32);
+        }
+    }
+    let pair = FeaturePair {
+        name: "t".into(),
+        image: Descriptors { dim, data: image },
+        map: Descriptors { dim, data: map },
+        metric: Metric::Euclidean,
+    };
+    let matches = vec![(0..n as u32).map(|i| (i, i)).collect::<Vec<_>>()];
+    let ar = ResidualArCost::calibrate(vec![&pair], &matches);
+    assert!((ar.rho[0] - rho).abs() < 0.05, "rho {}", ar.rho[0]);
+    // Innovation variance of U(-1, 1) is 1/3, so w = 1.5.
+    assert!((ar.weight[0] - 1.5).abs() < 0.15, "weight {}", ar.weight[0]);
+}

@@ -8,7 +8,7 @@ use clap::{Args, Subcommand};
 
 use crate::localise::golden::GoldenArea;
 
-use super::report::{embedding_report, evaluate_area};
+use super::report::{ReportOptions, embedding_report, evaluate_area_with};
 
 /// Arguments of `yah eval`.
 #[derive(Debug, Args)]
@@ -28,6 +28,11 @@ pub struct EvalArgs {
     /// Output directory (CSV/JSON results, report/index.html and figures).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also evaluate the soft turn constraint (T = 30°): a differing turn
+    /// bit adds this penalty (in step-cost units) instead of dropping the
+    /// candidate; the rows are named es_s1_softturns30p<P>_keep100.
+    #[arg(long)]
+    pub turn_penalty: Option<f64>,
 }
 
 /// Parts of the evaluation.
@@ -49,6 +54,15 @@ pub enum EvalPart {
 
 /// Runs `yah eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    if let Some(p) = a.turn_penalty {
+        anyhow::ensure!(
+            p.is_finite() && p >= 0.0,
+            "--turn-penalty {p}: must be a finite number ≥ 0"
+        );
+    }
+    let opts = ReportOptions {
+        turn_penalty: a.turn_penalty,
+    };
     match a.part {
         Some(EvalPart::Embedding { golden, scale, out }) => {
             let area = GoldenArea::read(&golden)?;
@@ -75,7 +89,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                     .clone()
                     .unwrap_or_else(|| p.dataset.out.join("eval"))
                     .join(&name);
-                let page = evaluate_area(&golden, &out)?;
+                let page = evaluate_area_with(&golden, &out, &opts)?;
                 println!("{name}: report {}", page.display());
                 print_headline(&out.join("summary.json"))?;
             }
@@ -86,7 +100,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 .golden
                 .context("yah eval needs --golden DIR (a golden-layout folder)")?;
             let out = a.out.context("yah eval needs --out DIR")?;
-            let page = evaluate_area(&golden, &out)?;
+            let page = evaluate_area_with(&golden, &out, &opts)?;
             println!("report: {}", page.display());
             Ok(())
         }

@@ -13,7 +13,7 @@ use crate::localise::cost::{DescriptorCost, FusedCost, ZeroCost};
 use crate::localise::golden::{FeaturePair, GoldenArea, GoldenError};
 use crate::localise::results::{RouteRanks, difference_score, write_curves_csv, write_ranks_csv};
 use crate::localise::search::{CostModel, SearchConfig, SearchGraph, TurnMode};
-use crate::localise::{localise_with, method_label};
+use crate::localise::{calibrated_ar, localise_with, method_label, method_label_soft};
 use crate::store::{StoreError, sha256_file, write_atomic, write_bytes_atomic};
 
 use super::embedding::EmbeddingMetrics;
@@ -105,8 +105,25 @@ struct Run {
     group: &'static str,
 }
 
+/// Options of [`evaluate_area_with`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ReportOptions {
+    /// Also run the soft turn constraint with this penalty (rows
+    /// `<features>_softturns30p<P>_keep100`).
+    pub turn_penalty: Option<f64>,
+}
+
 /// The whole evaluation of one area. Returns the path of the HTML report.
 pub fn evaluate_area(golden: &Path, out: &Path) -> Result<PathBuf, EvalError> {
+    evaluate_area_with(golden, out, &ReportOptions::default())
+}
+
+/// As [`evaluate_area`], with options.
+pub fn evaluate_area_with(
+    golden: &Path,
+    out: &Path,
+    opts: &ReportOptions,
+) -> Result<PathBuf, EvalError> {
     let area = GoldenArea::read(golden)?;
     let sg = SearchGraph::new(&area.graph, area.routes.route_len());
     let mut summaries = Vec::new();
@@ -215,6 +232,34 @@ pub fn evaluate_area(golden: &Path, out: &Path) -> Result<PathBuf, EvalError> {
         TurnMode::Hard,
         100.0,
     );
+    if let (Some(p), Some(s1)) = (opts.turn_penalty, features.get("es_s1")) {
+        run(
+            method_label_soft("es_s1", Some(30), Some(p), 100.0),
+            "ES",
+            &DescriptorCost { features: s1 },
+            TurnMode::Soft(p),
+            100.0,
+        );
+    }
+    if let Some(s1) = features.get("es_s1") {
+        // Ours: the AR residual likelihood, calibrated on the authors' own
+        // top-1 paths (same turn setting), no ground truth.
+        for (turns, mode) in [(None, TurnMode::Off), (Some(30), TurnMode::Hard)] {
+            let cfg = SearchConfig {
+                turns: mode,
+                ..SearchConfig::default()
+            };
+            let t = turns.map(|_| &turns30);
+            let ar = calibrated_ar(&sg, &area, vec![s1], t, &cfg);
+            run(
+                method_label("ar_es_s1", turns, 100.0),
+                "ours",
+                &ar,
+                mode,
+                100.0,
+            );
+        }
+    }
     if let (Some(s1), Some(s2)) = (features.get("es_s1"), features.get("es_s2")) {
         let fused = FusedCost::new(vec![s1, s2]);
         run(
@@ -402,7 +447,7 @@ pub fn evaluate_area(golden: &Path, out: &Path) -> Result<PathBuf, EvalError> {
     line_chart(
         &fig.join("improved.png"),
         &Chart {
-            title: "Fused S1+S2 (ours) vs the authors' ES (top-1)",
+            title: "Ours (AR residual likelihood; fused S1+S2) vs the authors' ES (top-1)",
             x_label: "route length",
             y_label: "localised (%)",
             x: (1.0, lengths),

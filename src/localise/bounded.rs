@@ -54,12 +54,12 @@ use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
 
 use super::golden::{AreaGraph, turn_bit};
 use super::search::{
-    CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, TurnMode, Workspace, cull,
-    search_route, select_top,
+    CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode, Workspace,
+    cull, search_route, select_top,
 };
 
 /// How many sentinels are kept.
-const SENTINELS: usize = 8;
+const SENTINELS: usize = 64;
 
 /// A location numbering in which most edges go from position `p` to `p+1`
 /// (chains of single-successor locations become runs), with the remaining
@@ -193,9 +193,15 @@ pub struct BoundedPlan<'a> {
     /// `exc_in` by position in that list).
     exc_pen: [Vec<f64>; 3],
     exc_in_pen32: [Vec<f32>; 3],
+    /// Whether each chain edge / other edge is allowed (penalty finite).
+    chain_allow: [Vec<u8>; 3],
+    exc_allow: [Vec<bool>; 3],
     fallbacks: AtomicUsize,
     /// Candidates dropped by the bounds (all routes).
     pruned: AtomicUsize,
+    /// Fallbacks for want of a sentinel, and for an upper bound found wrong.
+    fail_sentinel: AtomicUsize,
+    fail_bound: AtomicUsize,
 }
 
 /// Penalty of edge `v → s` under the turn rule, for a step whose query bit
@@ -222,14 +228,20 @@ fn qstate(turns: &[bool], i: usize) -> usize {
 
 impl<'a> BoundedPlan<'a> {
     /// Prepares the bounded engine, or `None` where it does not apply
-    /// (culling below 100 %, top 0, or a graph whose layout does not fit).
+    /// (culling below 100 %, top 0, edge costs, or a graph whose layout does
+    /// not fit).
     pub fn new(
         sg: &'a SearchGraph<'a>,
         cost: &'a dyn CostModel,
         cfg: &SearchConfig,
     ) -> Option<BoundedPlan<'a>> {
         let lay = &sg.layout;
-        if cfg.keep_pct < 100.0 || cfg.top == 0 || !lay.codes_fit || sg.graph.is_empty() {
+        if cfg.keep_pct < 100.0
+            || cfg.top == 0
+            || !lay.codes_fit
+            || sg.graph.is_empty()
+            || cost.edge_costs()
+        {
             return None;
         }
         if let TurnMode::Soft(p) = cfg.turns
@@ -268,6 +280,12 @@ impl<'a> BoundedPlan<'a> {
         let chain_pen32 = chain_pen
             .clone()
             .map(|v| v.into_iter().map(|x| x as f32).collect());
+        let chain_allow = chain_pen
+            .clone()
+            .map(|v| v.into_iter().map(|x| u8::from(x.is_finite())).collect());
+        let exc_allow = exc_pen
+            .clone()
+            .map(|v| v.into_iter().map(f64::is_finite).collect());
         Some(BoundedPlan {
             sg,
             cost,
@@ -277,8 +295,12 @@ impl<'a> BoundedPlan<'a> {
             chain_pen32,
             exc_pen,
             exc_in_pen32,
+            chain_allow,
+            exc_allow,
             fallbacks: AtomicUsize::new(0),
             pruned: AtomicUsize::new(0),
+            fail_sentinel: AtomicUsize::new(0),
+            fail_bound: AtomicUsize::new(0),
         })
     }
 
@@ -286,6 +308,16 @@ impl<'a> BoundedPlan<'a> {
     /// tree engine.
     pub fn fallbacks(&self) -> usize {
         self.fallbacks.load(AtOrd::Relaxed)
+    }
+
+    /// Why routes fell back: (a candidate that the floor quirk may have
+    /// dropped reached the top-k, an upper bound `U` below the true
+    /// `top`-th score).
+    pub fn fallback_reasons(&self) -> (usize, usize) {
+        (
+            self.fail_sentinel.load(AtOrd::Relaxed),
+            self.fail_bound.load(AtOrd::Relaxed),
+        )
     }
 
     /// How many candidates the bounds dropped so far (all routes, certified
@@ -328,74 +360,105 @@ impl<'a> BoundedPlan<'a> {
         self.forward(query, ws)
     }
 
-    /// `U_i` from the Viterbi candidates: the worst exact score of the
-    /// first `top` that are simple paths, or `+∞`.
+    /// `U_i`: the `top`-th best exact score among distinct real candidates
+    /// at step `i`: the Viterbi walks to the best end states that are simple
+    /// paths, and a small beam of such paths carried forward (long walks
+    /// often loop, so the beam keeps `U` finite). `+∞` if fewer are found.
     fn upper_bounds(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+        let sg = self.sg;
+        let graph = sg.graph;
+        let width = 2 * self.cfg.top;
         b.u.clear();
         b.walks.reset();
         b.costs.reset();
+        b.ub_tree.clear();
+        b.beam.clear();
         for i in 0..len {
-            let (s0, s1) = (b.cand_start[i], b.cand_start[i + 1]);
-            let mut found = 0;
-            let mut worst = f64::NEG_INFINITY;
-            for c in s0..s1 {
-                let p = b.cands[c].1;
-                let (ok, score) = self.walk(query, b, n, i, p);
-                if ok {
-                    found += 1;
-                    worst = worst.max(score);
-                    if found == self.cfg.top {
-                        break;
+            b.pool_ub.clear();
+            // The beam, one step on.
+            if i > 0 {
+                let qbit = query.turns.get(i - 1).copied();
+                for k in 0..b.beam.len() {
+                    let c = b.beam[k];
+                    let v = b.ub_tree.loc[c as usize];
+                    let e0 = sg.edge_start[v as usize] as usize;
+                    for (o, &s) in graph.successors(v).iter().enumerate() {
+                        if (sg.back_dist[e0 + o] as usize) < i && b.ub_tree.on_path(c, s) {
+                            continue;
+                        }
+                        let pen = edge_penalty(graph, &self.cfg, v, s, qbit);
+                        if pen.is_infinite() {
+                            continue;
+                        }
+                        let d = costs_exact(&mut b.costs, self.cost, i, query.route[i], s);
+                        let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
+                        let id = b.ub_tree.push(s, c, sc, o as u8);
+                        b.pool_ub.push(id);
                     }
                 }
             }
-            b.u.push(if found == self.cfg.top {
-                worst
+            // The Viterbi walks.
+            for c in b.cand_start[i]..b.cand_start[i + 1] {
+                let p = b.cands[c].1;
+                let id = self.walk(query, b, n, i, p);
+                if id != NONE && !b.pool_ub.iter().any(|&x| same_path(&b.ub_tree, x, id)) {
+                    b.pool_ub.push(id);
+                }
+            }
+            let tree = &b.ub_tree;
+            b.pool_ub
+                .sort_by(|&x, &y| tree.score[x as usize].total_cmp(&tree.score[y as usize]));
+            b.u.push(if b.pool_ub.len() >= self.cfg.top {
+                tree.score[b.pool_ub[self.cfg.top - 1] as usize]
             } else {
                 f64::INFINITY
             });
+            b.beam.clear();
+            b.beam.extend(b.pool_ub.iter().take(width));
         }
     }
 
-    /// The Viterbi walk ending at position `p` at step `i`: whether it is a
-    /// simple path, and its exact score (memoised).
-    fn walk(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, i: usize, p: u32) -> (bool, f64) {
+    /// The Viterbi walk ending at position `p` at step `i` as a node of the
+    /// bound tree (exactly scored), or [`NONE`] when it is not a simple path
+    /// (memoised).
+    fn walk(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, i: usize, p: u32) -> u32 {
         let key = ((i as u64) << 32) | u64::from(p);
         if let Some(w) = b.walks.get(key) {
             return w;
         }
         let lay = &self.sg.layout;
         let w = lay.node[p as usize];
-        let r = if i == 0 {
-            (true, b.exact(self.cost, 0, query.route[0], w))
+        let id = if i == 0 {
+            let c = b.exact(self.cost, 0, query.route[0], w);
+            b.ub_tree.push(w, NONE, c, 0)
         } else {
             let (pp, e) = pred(lay, &b.bp[i * n..(i + 1) * n], p);
-            let (ok, base) = if pp == NONE {
-                (false, 0.0)
+            let parent = if pp == NONE {
+                NONE
             } else {
                 self.walk(query, b, n, i - 1, pp)
             };
-            if !ok {
-                (false, 0.0)
+            if parent == NONE {
+                NONE
             } else {
                 let v = lay.node[pp as usize];
-                // A walk of i locations (i-1 edges) can contain w only if
-                // w reaches v in fewer than i edges (as in the tree engine).
-                let repeats = (self.sg.back_dist[e as usize] as usize) < i
-                    && on_walk(lay, &b.bp, n, i - 1, pp, w);
+                let repeats =
+                    (self.sg.back_dist[e as usize] as usize) < i && b.ub_tree.on_path(parent, w);
                 let qbit = query.turns.get(i - 1).copied();
                 let pen = edge_penalty(self.sg.graph, &self.cfg, v, w, qbit);
                 if repeats || pen.is_infinite() {
-                    (false, 0.0)
+                    NONE
                 } else {
                     let d = b.exact(self.cost, i, query.route[i], w);
-                    let inc = if pen != 0.0 { pen + d } else { d };
-                    (true, base + inc)
+                    let sc =
+                        b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
+                    let ord = (e - self.sg.edge_start[v as usize]) as u8;
+                    b.ub_tree.push(w, parent, sc, ord)
                 }
             }
         };
-        b.walks.insert(key, r);
-        r
+        b.walks.insert(key, id);
+        id
     }
 
     /// The pruned search on the candidate tree.
@@ -424,7 +487,9 @@ impl<'a> BoundedPlan<'a> {
         let BoundedWs {
             lb,
             g,
-            ok,
+            reach,
+            unc,
+            walks_n,
             u,
             costs,
             cur,
@@ -437,7 +502,12 @@ impl<'a> BoundedPlan<'a> {
         cur.clear();
         sent.clear();
         pool.clear();
-        let mut complete = true;
+        // The last step at which descendants of pruned candidates may exist
+        // (`None`: nothing pruned). Where none can, the kept candidates are
+        // the full search's, and its culling is applied exactly.
+        let mut dmax: Option<usize> = None;
+        let note =
+            |d: &mut Option<usize>, r: u16| *d = Some(d.map_or(r as usize, |x| x.max(r as usize)));
         // Step 0: the roots that pass, and a few pruned ones as sentinels.
         let q0 = query.route[0];
         for p in 0..n {
@@ -445,55 +515,81 @@ impl<'a> BoundedPlan<'a> {
             let gp = f64::from(g[p]) + slack;
             let l = f64::from(lb[p]);
             if l > gp {
-                complete = false;
-                offer(
-                    pool,
-                    Pend {
-                        parent: NONE,
-                        loc: v,
-                        ord: 0,
-                        score: l,
-                        exact: false,
-                        pri: ok[p],
-                    },
-                );
+                note(&mut dmax, reach[p]);
+                pool.offer(Pend {
+                    parent: NONE,
+                    loc: v,
+                    ord: 0,
+                    score: l,
+                    exact: false,
+                    pri: reach[p],
+                });
                 continue;
             }
             let c = costs_exact(costs, self.cost, 0, q0, v);
             if c <= gp {
                 cur.push(tree.push(v, NONE, c, 0));
             } else {
-                complete = false;
-                offer(
-                    pool,
-                    Pend {
-                        parent: NONE,
-                        loc: v,
-                        ord: 0,
-                        score: c,
-                        exact: true,
-                        pri: ok[p],
-                    },
-                );
+                note(&mut dmax, reach[p]);
+                pool.offer(Pend {
+                    parent: NONE,
+                    loc: v,
+                    ord: 0,
+                    score: c,
+                    exact: true,
+                    pri: reach[p],
+                });
             }
         }
         let mut dropped = n - cur.len();
+        unc.clear();
+        unc.resize(tree.loc.len(), false);
         self.adopt(query, 0, tree, costs, pool, sent);
         let mut ranks = Vec::with_capacity(len);
         for i in 0..len {
             let m = i + 1;
-            if complete {
+            let complete = dmax.is_none_or(|d| d < i);
+            // Candidates that the full search may have dropped by the floor
+            // quirk are marked uncertain (with their descendants); the result
+            // stands as long as none of them reaches the top-k.
+            let n_unc = cur.iter().filter(|&&c| unc[c as usize]).count();
+            if complete && n_unc == 0 {
                 cull(tree, cur, cfg.kept(cur.len()));
-            } else if let Some(&worst) = cur.iter().max_by(|&&a, &&b| tree.cmp(a, b)) {
-                // Certify: a sentinel (a candidate of the full search) is
-                // worse than every kept candidate.
-                let s = sent.iter().copied().max_by(|&a, &b| tree.cmp(a, b))?;
-                if tree.cmp(s, worst) != std::cmp::Ordering::Greater {
-                    return None;
+            } else {
+                let n_hi = cur.len();
+                let quirk_possible = if complete {
+                    (n_hi - n_unc..=n_hi).any(|k| cfg.kept(k) < k)
+                } else {
+                    // At most as many candidates as walks.
+                    walks_n[i] > cfg.cull_above as f64
+                };
+                let worst = cur
+                    .iter()
+                    .copied()
+                    .filter(|&c| !unc[c as usize])
+                    .max_by(|&a, &b| tree.cmp(a, b));
+                if let (true, Some(worst)) = (quirk_possible, worst) {
+                    // A sentinel (a candidate of the full search) worse than
+                    // every certain kept candidate shows the quirk cannot
+                    // hit one; otherwise the worst is marked.
+                    let certified = !complete
+                        && sent
+                            .iter()
+                            .copied()
+                            .max_by(|&a, &b| tree.cmp(a, b))
+                            .is_some_and(|s| tree.cmp(s, worst) == std::cmp::Ordering::Greater);
+                    if !certified {
+                        unc[worst as usize] = true;
+                    }
                 }
             }
             select_top(tree, cur, cfg.top, top);
+            if top.iter().any(|&c| unc[c as usize]) {
+                self.fail_sentinel.fetch_add(1, AtOrd::Relaxed);
+                return None;
+            }
             if !complete && (top.len() < cfg.top || tree.score[top[cfg.top - 1] as usize] > u[i]) {
+                self.fail_bound.fetch_add(1, AtOrd::Relaxed);
                 return None;
             }
             let rank = top
@@ -512,11 +608,10 @@ impl<'a> BoundedPlan<'a> {
             let (gi, li, oki) = (
                 &g[m * n..(m + 1) * n],
                 &lb[m * n..(m + 1) * n],
-                &ok[m * n..],
+                &reach[m * n..],
             );
             next.clear();
             pool.clear();
-            let mut pruned = false;
             for &c in cur.iter() {
                 let ci = c as usize;
                 let v = tree.loc[ci];
@@ -545,9 +640,9 @@ impl<'a> BoundedPlan<'a> {
                         pri: oki[p2],
                     };
                     if lower > gp {
-                        pruned = true;
+                        note(&mut dmax, oki[p2]);
                         dropped += 1;
-                        offer(pool, pend(lower, false));
+                        pool.offer(pend(lower, false));
                         continue;
                     }
                     let d = costs_exact(costs, self.cost, m, qn, s);
@@ -555,11 +650,15 @@ impl<'a> BoundedPlan<'a> {
                     if sc <= gp {
                         next.push(tree.push(s, c, sc, o as u8));
                     } else {
-                        pruned = true;
+                        note(&mut dmax, oki[p2]);
                         dropped += 1;
-                        offer(pool, pend(sc, true));
+                        pool.offer(pend(sc, true));
                     }
                 }
+            }
+            unc.resize(tree.loc.len(), false);
+            for &c in next.iter() {
+                unc[c as usize] = unc[tree.parent[c as usize] as usize];
             }
             // Sentinels: all but the worst go on (the worst may be the one
             // the quirk drops).
@@ -584,22 +683,16 @@ impl<'a> BoundedPlan<'a> {
                         let d = costs_exact(costs, self.cost, m, qn, s);
                         let sc = base + if pen != 0.0 { pen + d } else { d };
                         let p2 = lay.pos[s as usize] as usize;
-                        offer(
-                            pool,
-                            Pend {
-                                parent: c,
-                                loc: s,
-                                ord: o as u8,
-                                score: sc,
-                                exact: true,
-                                pri: oki[p2],
-                            },
-                        );
+                        pool.offer(Pend {
+                            parent: c,
+                            loc: s,
+                            ord: o as u8,
+                            score: sc,
+                            exact: true,
+                            pri: oki[p2],
+                        });
                     }
                 }
-            }
-            if pruned {
-                complete = false;
             }
             self.adopt(query, m, tree, costs, pool, sent);
             std::mem::swap(cur, next);
@@ -615,11 +708,11 @@ impl<'a> BoundedPlan<'a> {
         step: usize,
         tree: &mut super::search::Tree,
         costs: &mut StampMap<f64>,
-        pool: &mut Vec<Pend>,
+        pool: &mut Pool,
         sent: &mut Vec<u32>,
     ) {
         sent.clear();
-        for p in pool.drain(..) {
+        for p in std::mem::take(&mut pool.items) {
             let score = if p.exact {
                 p.score
             } else {
@@ -647,30 +740,49 @@ struct Pend {
     /// Exact score, or a lower bound of it when `!exact`.
     score: f64,
     exact: bool,
-    /// 1 when a walk to the last step exists from here.
-    pri: u8,
+    /// The last step a walk from here can reach.
+    pri: u16,
 }
 
-/// Keeps the [`SENTINELS`] best offers: those that can go on to the last
-/// step first, then the highest scores (the likeliest to stay the worst).
-fn offer(pool: &mut Vec<Pend>, p: Pend) {
-    let better = |a: &Pend, b: &Pend| (a.pri, a.score) > (b.pri, b.score);
-    if pool.len() == SENTINELS {
-        let (wi, w) = pool
-            .iter()
-            .enumerate()
-            .min_by(|a, b| {
-                (a.1.pri, a.1.score)
-                    .partial_cmp(&(b.1.pri, b.1.score))
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            })
-            .map(|(i, w)| (i, *w))
-            .expect("non-empty");
-        if better(&p, &w) {
-            pool[wi] = p;
+/// The sentinel offers of one step: keeps the [`SENTINELS`] best, those
+/// that can go on longest first, then the highest scores (the likeliest to
+/// stay worse than every kept candidate).
+#[derive(Default)]
+struct Pool {
+    items: Vec<Pend>,
+    /// Index of the weakest item once full.
+    min: usize,
+}
+
+impl Pool {
+    fn key(p: &Pend) -> (u16, f64) {
+        (p.pri, p.score)
+    }
+
+    fn clear(&mut self) {
+        self.items.clear();
+    }
+
+    fn recompute_min(&mut self) {
+        let mut m = 0;
+        for (i, x) in self.items.iter().enumerate() {
+            if Self::key(x) < Self::key(&self.items[m]) {
+                m = i;
+            }
         }
-    } else {
-        pool.push(p);
+        self.min = m;
+    }
+
+    fn offer(&mut self, p: Pend) {
+        if self.items.len() < SENTINELS {
+            self.items.push(p);
+            if self.items.len() == SENTINELS {
+                self.recompute_min();
+            }
+        } else if Self::key(&p) > Self::key(&self.items[self.min]) {
+            self.items[self.min] = p;
+            self.recompute_min();
+        }
     }
 }
 
@@ -706,22 +818,16 @@ fn pred(lay: &Layout, bp_row: &[u8], p: u32) -> (u32, u32) {
     }
 }
 
-/// Whether location `w` is on the Viterbi walk ending at position `p` at step `i`.
-fn on_walk(lay: &Layout, bp: &[u8], n: usize, mut i: usize, mut p: u32, w: u32) -> bool {
-    loop {
-        if lay.node[p as usize] == w {
-            return true;
-        }
-        if i == 0 {
+/// Whether two nodes of one tree (same step) hold the same path.
+fn same_path(tree: &Tree, mut a: u32, mut b: u32) -> bool {
+    while a != b {
+        if a == NONE || b == NONE || tree.loc[a as usize] != tree.loc[b as usize] {
             return false;
         }
-        let (pp, _) = pred(lay, &bp[i * n..(i + 1) * n], p);
-        if pp == NONE {
-            return false;
-        }
-        p = pp;
-        i -= 1;
+        a = tree.parent[a as usize];
+        b = tree.parent[b as usize];
     }
+    true
 }
 
 /// Buffers of the bounded engine (inside [`Workspace`]).
@@ -731,8 +837,10 @@ pub(crate) struct BoundedWs {
     lb: Vec<f32>,
     /// `g_i` rounded up to `f32`, `len × n`.
     g: Vec<f32>,
-    /// 1 where a walk to the last step exists, `len × n`.
-    ok: Vec<u8>,
+    /// The last step a walk from here can reach (turn rules kept), `len × n`.
+    reach: Vec<u16>,
+    /// Per tree node: possibly dropped by the full search's floor quirk.
+    unc: Vec<bool>,
     /// Viterbi back-pointer codes, `len × n`.
     bp: Vec<u8>,
     fa: Vec<f32>,
@@ -743,13 +851,21 @@ pub(crate) struct BoundedWs {
     qs: Vec<u8>,
     cands: Vec<(f32, u32)>,
     cand_start: Vec<usize>,
+    /// Walk counts per step (upper bounds of the full candidate counts).
+    walks_n: Vec<f64>,
+    ca: Vec<f64>,
+    cb: Vec<f64>,
     u: Vec<f64>,
     costs: StampMap<f64>,
-    walks: StampMap<(bool, f64)>,
+    /// Viterbi walks materialised in `ub_tree` (node or [`NONE`]).
+    walks: StampMap<u32>,
+    ub_tree: Tree,
+    beam: Vec<u32>,
+    pool_ub: Vec<u32>,
     cur: Vec<u32>,
     next: Vec<u32>,
     sent: Vec<u32>,
-    pool: Vec<Pend>,
+    pool: Pool,
     top: Vec<u32>,
 }
 
@@ -759,7 +875,7 @@ impl BoundedWs {
         for v in [&mut self.lb, &mut self.g] {
             v.resize(cells, 0.0);
         }
-        self.ok.resize(cells, 0);
+        self.reach.resize(cells, 0);
         self.bp.resize(cells, 0);
         for v in [&mut self.fa, &mut self.fb] {
             v.resize(n, 0.0);
@@ -904,7 +1020,7 @@ fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>) {
         let mut it = chunk.chunks_exact(8);
         for c in &mut it {
             for j in 0..8 {
-                acc[j] = if c[j] < acc[j] { c[j] } else { acc[j] };
+                acc[j] = acc[j].min(c[j]);
             }
         }
         let mut mn = acc
@@ -946,6 +1062,9 @@ fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize,
         qs,
         cands,
         cand_start,
+        ca,
+        cb,
+        walks_n,
         ..
     } = b;
     cands.clear();
@@ -954,27 +1073,57 @@ fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize,
     fa.copy_from_slice(&lb[..n]);
     smallest(fa, k, cands);
     cand_start.push(cands.len());
+    walks_n.clear();
+    walks_n.push(n as f64);
+    ca.clear();
+    ca.resize(n, 1.0);
+    cb.resize(n, 0.0);
     for i in 1..len {
         let qk = qs[i - 1] as usize;
+        // Walk counts (an upper bound of the full search's candidate count).
+        {
+            let allow = &plan.chain_allow[qk];
+            cb[0] = 0.0;
+            for ((o, &c), &al) in cb[1..n].iter_mut().zip(&ca[..n - 1]).zip(&allow[..n - 1]) {
+                *o = if al != 0 { c } else { 0.0 };
+            }
+            for (e, &al) in lay.exc.iter().zip(&plan.exc_allow[qk]) {
+                if al {
+                    cb[e.to as usize] += ca[e.from as usize];
+                }
+            }
+            let mut acc = [0.0f64; 8];
+            let mut it = cb.chunks_exact(8);
+            for c in &mut it {
+                for j in 0..8 {
+                    acc[j] += c[j];
+                }
+            }
+            walks_n.push(acc.iter().sum::<f64>() + it.remainder().iter().sum::<f64>());
+            std::mem::swap(ca, cb);
+        }
         let pen = &plan.chain_pen32[qk][..n];
         let li = &lb[i * n..(i + 1) * n];
         let bpi = &mut bp[i * n..(i + 1) * n];
         fb[0] = f32::INFINITY;
-        for ((o, &f), &pe) in fb[1..n].iter_mut().zip(&fa[..n - 1]).zip(&pen[..n - 1]) {
-            *o = f + pe;
+        for (((o, &f), &pe), &l) in fb[1..n]
+            .iter_mut()
+            .zip(&fa[..n - 1])
+            .zip(&pen[..n - 1])
+            .zip(&li[1..])
+        {
+            *o = (f + pe) + l;
         }
+        fb[0] += li[0];
         bpi.fill(0);
         let epen = &plan.exc_in_pen32[qk];
-        for (j, &(e, code)) in lay.exc_in.iter().enumerate() {
-            let val = fa[e.from as usize] + epen[j];
+        for (&(e, code), &pe) in lay.exc_in.iter().zip(epen) {
             let t = e.to as usize;
+            let val = (fa[e.from as usize] + pe) + li[t];
             if val < fb[t] {
                 fb[t] = val;
                 bpi[t] = code;
             }
-        }
-        for (o, &l) in fb.iter_mut().zip(li) {
-            *o += l;
         }
         smallest(fb, k, cands);
         cand_start.push(cands.len());
@@ -982,24 +1131,19 @@ fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize,
     }
 }
 
-/// `f32` not below `x` (for finite `x`; infinities pass through).
-#[inline(always)]
-fn up_f32(x: f64) -> f32 {
-    let f = x as f32;
-    f + f.abs() * (1.0 / 4_194_304.0) + 1e-30
-}
-
-/// The backward max-plus pass (`g`) and the walk-existence rows (`ok`).
+/// The backward max-plus pass (`g`, rounded up to `f32`) and the reach rows.
+/// Costs are non-negative, so every `g ≥ U ≥ 0` and rounding up is a
+/// relative nudge.
 #[inline(always)]
 fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+    const UP: f32 = 1.0 + 1.0 / 4_194_304.0;
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
         g,
-        ok,
+        reach,
         ga,
         gb,
-        t,
         qs,
         u,
         ..
@@ -1007,31 +1151,31 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
     // No pruning at or before the last step whose U is unknown.
     let inf_until = u.iter().rposition(|x| !x.is_finite());
     let last = len - 1;
-    ok[last * n..].fill(1);
+    reach[last * n..].fill(last as u16);
     let finite_last = inf_until.is_none_or(|k| k < last);
     if finite_last {
         ga.fill(u[last]);
-        for (o, &x) in g[last * n..].iter_mut().zip(ga.iter()) {
-            *o = up_f32(x);
-        }
+        let up = (u[last] as f32) * UP + 1e-30;
+        g[last * n..].fill(up);
     } else {
         g[last * n..].fill(f32::INFINITY);
     }
     for i in (0..last).rev() {
         let qk = qs[i] as usize;
-        // Existence.
+        let here = i as u16;
         {
-            let (lo, hi) = ok.split_at_mut((i + 1) * n);
-            let (oki, okn) = (&mut lo[i * n..], &hi[..n]);
-            let pen = &plan.chain_pen[qk];
-            for ((o, &nx), &pe) in oki[..n - 1].iter_mut().zip(&okn[1..]).zip(&pen[..n - 1]) {
-                *o = u8::from(pe != f64::INFINITY) & nx;
+            let (lo, hi) = reach.split_at_mut((i + 1) * n);
+            let (ri, rn) = (&mut lo[i * n..], &hi[..n]);
+            let allow = &plan.chain_allow[qk];
+            for ((o, &nx), &al) in ri[..n - 1].iter_mut().zip(&rn[1..]).zip(&allow[..n - 1]) {
+                *o = if al != 0 { nx } else { here };
             }
-            oki[n - 1] = 0;
-            let epen = &plan.exc_pen[qk];
-            for (e, &pe) in lay.exc.iter().zip(epen) {
-                if pe != f64::INFINITY && okn[e.to as usize] != 0 {
-                    oki[e.from as usize] = 1;
+            ri[n - 1] = here;
+            for (e, &al) in lay.exc.iter().zip(&plan.exc_allow[qk]) {
+                let nx = rn[e.to as usize];
+                let f = e.from as usize;
+                if al && nx > ri[f] {
+                    ri[f] = nx;
                 }
             }
         }
@@ -1041,25 +1185,31 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
         }
         let ui = u[i];
         let l1 = &lb[(i + 1) * n..(i + 2) * n];
-        for ((o, &gx), &l) in t.iter_mut().zip(ga.iter()).zip(l1) {
-            *o = gx - f64::from(l);
-        }
         let pen = &plan.chain_pen[qk];
-        for ((o, &tx), &pe) in gb[..n - 1].iter_mut().zip(&t[1..]).zip(&pen[..n - 1]) {
-            let v = tx - pe;
-            *o = if v > ui { v } else { ui };
+        let gi = &mut g[i * n..(i + 1) * n];
+        for ((((o, out), &gx), &l), &pe) in gb[..n - 1]
+            .iter_mut()
+            .zip(gi[..n - 1].iter_mut())
+            .zip(&ga[1..])
+            .zip(&l1[1..])
+            .zip(&pen[..n - 1])
+        {
+            let v = (gx - f64::from(l)) - pe;
+            let v = if v > ui { v } else { ui };
+            *o = v;
+            *out = (v as f32) * UP + 1e-30;
         }
         gb[n - 1] = ui;
+        gi[n - 1] = (ui as f32) * UP + 1e-30;
         let epen = &plan.exc_pen[qk];
         for (e, &pe) in lay.exc.iter().zip(epen) {
-            let v = t[e.to as usize] - pe;
+            let t = e.to as usize;
+            let v = (ga[t] - f64::from(l1[t])) - pe;
             let f = e.from as usize;
             if v > gb[f] {
                 gb[f] = v;
+                gi[f] = (v as f32) * UP + 1e-30;
             }
-        }
-        for (o, &x) in g[i * n..(i + 1) * n].iter_mut().zip(gb.iter()) {
-            *o = up_f32(x);
         }
         std::mem::swap(ga, gb);
     }

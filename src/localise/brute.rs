@@ -25,7 +25,13 @@ pub fn brute_search_route(
         };
         let mut scored = Vec::with_capacity(cands.len());
         for (path, score) in cands {
-            let mut inc = cost.cost(m - 1, query.route[m - 1], *path.last().expect("non-empty"));
+            let last = *path.last().expect("non-empty");
+            let mut inc = match path.as_slice() {
+                [.., a, b] if cost.edge_costs() => {
+                    cost.edge_cost(m - 1, query.route[m - 2], query.route[m - 1], *a, *b)
+                }
+                _ => cost.cost(m - 1, query.route[m - 1], last),
+            };
             if let (Some(q), [.., a, b]) = (qbit, path.as_slice()) {
                 let bit = turn_bit(graph.yaw(*a), graph.yaw(*b), cfg.turn_threshold_deg);
                 match cfg.turns {

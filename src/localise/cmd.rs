@@ -6,10 +6,10 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use super::cost::{DescriptorCost, FusedCost};
-use super::golden::GoldenArea;
+use super::golden::{GoldenArea, Metric};
 use super::results::{write_curves_csv, write_ranks_csv};
-use super::search::{CostModel, SearchConfig, TurnMode};
-use super::{localise_routes, method_label};
+use super::search::{CostModel, SearchConfig, SearchGraph, TurnMode};
+use super::{calibrated_ar, localise_with, method_label_soft};
 
 /// Which localiser to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -19,6 +19,11 @@ pub enum Method {
     /// Beyond the paper: S1 and S2 map descriptors fused (each distance
     /// divided by its mean), with the authors' search.
     Fused,
+    /// Beyond the paper: the autoregressive residual likelihood (a Gaussian
+    /// HMM whose emission depends on the previous state), self-calibrated
+    /// from the authors' own top-1 paths; `--features` picks the map
+    /// descriptors (e.g. es_s1, or es_s1+es_s2 for both scales).
+    Ar,
 }
 
 /// Arguments of `yah localise`.
@@ -33,6 +38,11 @@ pub struct LocaliseArgs {
     /// Turn constraint threshold in degrees (reads test_turns_<T>.csv); off if absent.
     #[arg(long)]
     pub turns: Option<u32>,
+    /// Soft turn constraint: a candidate whose turn bit differs from the
+    /// query's is kept, with this penalty added to its score (in the units
+    /// of the step cost), instead of being dropped. Needs --turns.
+    #[arg(long, requires = "turns")]
+    pub turn_penalty: Option<f64>,
     /// Percentage of candidates kept at each step while more than 100 remain.
     #[arg(long, default_value_t = 100.0)]
     pub keep: f64,
@@ -59,42 +69,62 @@ pub fn run(a: LocaliseArgs) -> anyhow::Result<()> {
         "--top {}: must be 1..=255",
         a.top
     );
+    if let Some(p) = a.turn_penalty {
+        anyhow::ensure!(
+            p.is_finite() && p >= 0.0,
+            "--turn-penalty {p}: must be a finite number ≥ 0"
+        );
+    }
     let area = GoldenArea::read(&a.golden)?;
     let turns = a.turns.map(|t| area.turns(t)).transpose()?;
     let cfg = SearchConfig {
         keep_pct: a.keep,
         top: a.top,
-        turns: if turns.is_some() {
-            TurnMode::Hard
-        } else {
-            TurnMode::Off
+        turns: match (&turns, a.turn_penalty) {
+            (None, _) => TurnMode::Off,
+            (Some(_), None) => TurnMode::Hard,
+            (Some(_), Some(p)) => TurnMode::Soft(p),
         },
         turn_threshold_deg: f64::from(a.turns.unwrap_or(30)),
         ..SearchConfig::default()
     };
-    // The descriptors each method needs: one pair, or S1 and S2 to fuse.
+    // The descriptors each method needs: one pair, S1 and S2 to fuse, or
+    // the `+`-separated list of the AR model.
     let names: Vec<&str> = match a.method {
         Method::Authors => vec![a.features.as_str()],
         Method::Fused => vec!["es_s1", "es_s2"],
+        Method::Ar => a.features.split('+').collect(),
     };
     let pairs = names
         .iter()
         .map(|n| area.features(n))
         .collect::<Result<Vec<_>, _>>()?;
+    let sg = SearchGraph::new(&area.graph, area.routes.route_len());
+    let label = |f: &str| method_label_soft(f, a.turns, a.turn_penalty, a.keep);
     let (cost, label): (Box<dyn CostModel>, String) = match a.method {
         Method::Authors => (
             Box::new(DescriptorCost {
                 features: &pairs[0],
             }),
-            method_label(&a.features, a.turns, a.keep),
+            label(&a.features),
         ),
         Method::Fused => (
             Box::new(FusedCost::new(pairs.iter().collect())),
-            method_label("fused_s1s2", a.turns, a.keep),
+            label("fused_s1s2"),
         ),
+        Method::Ar => {
+            anyhow::ensure!(
+                pairs.iter().all(|p| p.metric == Metric::Euclidean),
+                "--method ar needs embedding (es_*) features"
+            );
+            let ar = calibrated_ar(&sg, &area, pairs.iter().collect(), turns.as_ref(), &cfg);
+            log::info!("ar: rho {:?}, weight {:?}", ar.rho, ar.weight);
+            let name = format!("ar_{}", names.join("+"));
+            (Box::new(ar), label(&name))
+        }
     };
-    let ranks = localise_routes(
-        &area.graph,
+    let ranks = localise_with(
+        &sg,
         &area.routes,
         turns.as_ref(),
         cost.as_ref(),

@@ -154,3 +154,125 @@ impl RowBounds for ZeroRows {
         out.fill(0.0);
     }
 }
+
+/// Beyond the paper: the likelihood of an autoregressive Gaussian model of
+/// the image–map residuals along the route (a Gaussian HMM whose emission
+/// depends on the previous state). With `r_i = image[q_i] − map[v_i]`,
+///
+/// ```text
+/// cost_0 = Σ_k w_k (1 − ρ_k²) |r_0|²,     cost_i = Σ_k w_k |r_i − ρ_k r_{i−1}|²   (i ≥ 1)
+/// ```
+///
+/// i.e. `−log p(images | path)` up to constants, for residuals that follow
+/// `r_i = ρ r_{i−1} + e_i`, `e_i ~ N(0, σ²I)`, `w = 1/(2σ²)`, one process per
+/// descriptor pair `k`. Consecutive residuals of a true route are strongly
+/// correlated (neighbouring tiles and panoramas look alike), so summing
+/// independent distances counts the same evidence several times; this
+/// model counts only what is new at each step.
+///
+/// `ρ_k` and `σ_k` are not tuned: [`ResidualArCost::calibrate`] estimates
+/// them from pseudo-matches (the top-1 paths of the authors' search on the
+/// same queries), so no ground-truth pairing is used.
+pub struct ResidualArCost<'a> {
+    /// The descriptor pairs (Euclidean).
+    pub parts: Vec<&'a FeaturePair>,
+    /// Residual autocorrelation per pair.
+    pub rho: Vec<f64>,
+    /// Innovation weight `1/(2σ²)` per pair.
+    pub weight: Vec<f64>,
+}
+
+/// Residual `image[q] − map[v]` of one pair, in `f64`.
+fn residual(p: &FeaturePair, q: u32, v: u32, out: &mut [f64]) {
+    for ((o, &a), &b) in out
+        .iter_mut()
+        .zip(p.image.row(q as usize))
+        .zip(p.map.row(v as usize))
+    {
+        *o = f64::from(a) - f64::from(b);
+    }
+}
+
+impl<'a> ResidualArCost<'a> {
+    /// Estimates `ρ` (least squares of `r_i` on `r_{i−1}`, clamped to
+    /// `[0, 0.95]`) and `σ²` (mean squared innovation per dimension) of each
+    /// pair from `matches`: per route, the (query location, map location)
+    /// pairs along a path believed correct.
+    pub fn calibrate(parts: Vec<&'a FeaturePair>, matches: &[Vec<(u32, u32)>]) -> Self {
+        let mut rho = Vec::new();
+        let mut weight = Vec::new();
+        for p in &parts {
+            let dim = p.map.dim;
+            let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
+            let (mut num, mut den) = (0.0, 0.0);
+            for m in matches {
+                for w in m.windows(2) {
+                    residual(p, w[0].0, w[0].1, &mut a);
+                    residual(p, w[1].0, w[1].1, &mut b);
+                    num += a.iter().zip(&b).map(|(x, y)| x * y).sum::<f64>();
+                    den += a.iter().map(|x| x * x).sum::<f64>();
+                }
+            }
+            let r = if den > 0.0 {
+                (num / den).clamp(0.0, 0.95)
+            } else {
+                0.0
+            };
+            let (mut sq, mut count) = (0.0, 0usize);
+            for m in matches {
+                for w in m.windows(2) {
+                    residual(p, w[0].0, w[0].1, &mut a);
+                    residual(p, w[1].0, w[1].1, &mut b);
+                    sq += a
+                        .iter()
+                        .zip(&b)
+                        .map(|(x, y)| (y - r * x).powi(2))
+                        .sum::<f64>();
+                    count += dim;
+                }
+            }
+            let var = if count > 0 && sq > 0.0 {
+                sq / count as f64
+            } else {
+                1.0
+            };
+            rho.push(r);
+            weight.push(0.5 / var);
+        }
+        ResidualArCost { parts, rho, weight }
+    }
+}
+
+impl CostModel for ResidualArCost<'_> {
+    fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
+        self.parts
+            .iter()
+            .zip(self.rho.iter().zip(&self.weight))
+            .map(|(p, (&r, &w))| {
+                let d = p.cost(q, v);
+                w * (1.0 - r * r) * d * d
+            })
+            .sum()
+    }
+
+    fn edge_costs(&self) -> bool {
+        true
+    }
+
+    fn edge_cost(&self, _step: usize, q_prev: u32, q: u32, u: u32, v: u32) -> f64 {
+        let mut sum = 0.0;
+        for (p, (&r, &w)) in self.parts.iter().zip(self.rho.iter().zip(&self.weight)) {
+            let (x0, y0) = (p.image.row(q_prev as usize), p.map.row(u as usize));
+            let (x1, y1) = (p.image.row(q as usize), p.map.row(v as usize));
+            let mut e = 0.0;
+            for k in 0..x1.len() {
+                let r0 = f64::from(x0[k]) - f64::from(y0[k]);
+                let r1 = f64::from(x1[k]) - f64::from(y1[k]);
+                let d = r1 - r * r0;
+                e += d * d;
+            }
+            sum += w * e;
+        }
+        sum
+    }
+}

@@ -21,9 +21,10 @@ pub mod simulate;
 use rayon::prelude::*;
 
 use bounded::BoundedPlan;
-use golden::{AreaGraph, Routes, TurnBits};
+use cost::{DescriptorCost, ResidualArCost};
+use golden::{AreaGraph, FeaturePair, GoldenArea, Routes, TurnBits};
 use results::RouteRanks;
-use search::{CostModel, Query, SearchConfig, SearchGraph, Workspace, search_route};
+use search::{CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route};
 
 /// Searches every route of `routes` (in parallel) and returns their ranks.
 ///
@@ -57,8 +58,11 @@ pub fn localise_with(
 /// Which search engine runs (all give the same ranks).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Engine {
-    /// The bounded engine where it applies, else the tree engine.
+    /// The bounded engine where it applies and pays (keep 100 %, no hard
+    /// turn constraint), else the tree engine.
     Auto,
+    /// The bounded engine wherever it applies (else the tree engine).
+    Bounded,
     /// Always the tree engine ([`search::search_route`]).
     Tree,
 }
@@ -74,8 +78,12 @@ pub fn localise_engine(
     engine: Engine,
 ) -> RouteRanks {
     let plan = match engine {
-        Engine::Auto => BoundedPlan::new(sg, cost, cfg),
-        Engine::Tree => None,
+        // With the hard turn constraint the candidate set is small anyway
+        // and the tree engine is faster than the bounded engine's dense
+        // passes (measured on Union Square), so it runs there.
+        Engine::Auto if cfg.turns != TurnMode::Hard => BoundedPlan::new(sg, cost, cfg),
+        Engine::Bounded => BoundedPlan::new(sg, cost, cfg),
+        Engine::Auto | Engine::Tree => None,
     };
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
@@ -97,8 +105,9 @@ pub fn localise_engine(
     if let Some(p) = &plan
         && p.fallbacks() > 0
     {
+        let (a, b) = p.fallback_reasons();
         log::debug!(
-            "{method}: {} of {} routes re-run on the tree engine (bounds not certified)",
+            "{method}: {} of {} routes re-run on the tree engine ({a} without a sentinel, {b} with a wrong bound)",
             p.fallbacks(),
             routes.routes.len()
         );
@@ -110,8 +119,84 @@ pub fn localise_engine(
     }
 }
 
+/// The top-1 candidate of every route at its full length (the path the
+/// search believes in), e.g. as pseudo-matches for calibration.
+pub fn top1_paths(
+    sg: &SearchGraph<'_>,
+    routes: &Routes,
+    turns: Option<&TurnBits>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+) -> Vec<Vec<u32>> {
+    let plan = BoundedPlan::new(sg, cost, cfg);
+    routes
+        .routes
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || {
+                let mut ws = Workspace::default();
+                ws.record_tops = true;
+                ws
+            },
+            |ws, (r, route)| {
+                let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
+                let q = Query { route, turns: bits };
+                match &plan {
+                    Some(p) => p.search_route(q, ws),
+                    None => search_route(sg, cost, cfg, q, ws),
+                };
+                ws.tops
+                    .last()
+                    .and_then(|t| t.first())
+                    .cloned()
+                    .unwrap_or_default()
+            },
+        )
+        .collect()
+}
+
+/// The AR model of `pairs`, calibrated on pseudo-matches: the top-1 paths
+/// of the authors' search (first pair, same turn setting, full length).
+pub fn calibrated_ar<'a>(
+    sg: &SearchGraph<'_>,
+    area: &GoldenArea,
+    pairs: Vec<&'a FeaturePair>,
+    turns: Option<&TurnBits>,
+    cfg: &SearchConfig,
+) -> ResidualArCost<'a> {
+    let first = DescriptorCost { features: pairs[0] };
+    let authors = SearchConfig {
+        keep_pct: 100.0,
+        ..*cfg
+    };
+    let paths = top1_paths(sg, &area.routes, turns, &first, &authors);
+    let matches: Vec<Vec<(u32, u32)>> = area
+        .routes
+        .routes
+        .iter()
+        .zip(&paths)
+        .filter(|(r, p)| r.len() == p.len())
+        .map(|(r, p)| r.iter().copied().zip(p.iter().copied()).collect())
+        .collect();
+    ResidualArCost::calibrate(pairs, &matches)
+}
+
 /// The authors' method label: `<features>[_turns<T>]_keep<P>`.
 pub fn method_label(features: &str, turns: Option<u32>, keep_pct: f64) -> String {
     let t = turns.map_or(String::new(), |t| format!("_turns{t}"));
     format!("{features}{t}_keep{keep_pct}")
+}
+
+/// As [`method_label`], with a soft turn penalty: `<features>_softturns<T>p<P>_keep<K>`.
+pub fn method_label_soft(
+    features: &str,
+    turns: Option<u32>,
+    penalty: Option<f64>,
+    keep_pct: f64,
+) -> String {
+    match (turns, penalty) {
+        (Some(t), Some(p)) => format!("{features}_softturns{t}p{p}_keep{keep_pct}"),
+        _ => method_label(features, turns, keep_pct),
+    }
 }

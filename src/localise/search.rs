@@ -99,6 +99,19 @@ pub trait CostModel: Sync {
             order: order.to_vec(),
         })
     }
+
+    /// Whether a step's cost depends on the previous location too; then
+    /// steps after the first cost [`CostModel::edge_cost`] (not memoised),
+    /// and only the tree engine runs.
+    fn edge_costs(&self) -> bool {
+        false
+    }
+
+    /// The cost of step `step ≥ 1` (query locations `q_prev → q`) when the
+    /// candidate moves `u → v`. Defaults to [`CostModel::cost`] of `v`.
+    fn edge_cost(&self, step: usize, _q_prev: u32, q: u32, _u: u32, v: u32) -> f64 {
+        self.cost(step, q, v)
+    }
 }
 
 /// Row lower bounds of a cost model (see [`CostModel::bounds`]).
@@ -155,7 +168,7 @@ pub type Rank = u8;
 pub(crate) const NONE: u32 = u32::MAX;
 
 /// The candidate arena.
-#[derive(Default)]
+#[derive(Default, Clone)]
 pub(crate) struct Tree {
     pub(crate) loc: Vec<u32>,
     pub(crate) parent: Vec<u32>,
@@ -385,6 +398,7 @@ pub fn search_route(
             q: query.route[m],
         };
         let qbit = query.turns.get(m - 1).copied();
+        let edge = cost.edge_costs();
         next.clear();
         for &c in cur.iter() {
             let ci = c as usize;
@@ -403,7 +417,11 @@ pub fn search_route(
                     (TurnMode::Soft(p), Some(q)) if differs(q) => penalty = Some(p),
                     _ => {}
                 }
-                let d = memo.get(costs, s);
+                let d = if edge {
+                    cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
+                } else {
+                    memo.get(costs, s)
+                };
                 // (IEEE addition is commutative, so this equals the reference's `inc += p`.)
                 let inc = penalty.map_or(d, |p| p + d);
                 let id = tree.push(s, c, base + inc, o as u8);
