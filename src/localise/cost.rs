@@ -1,7 +1,8 @@
 //! Step-cost models: how a query step is scored against each map location.
 
-use super::golden::FeaturePair;
-use super::search::CostModel;
+use super::golden::{FeaturePair, Metric};
+use super::search::{CostModel, RowBounds};
+use super::simd;
 
 /// One descriptor pair: Euclidean (ES) or Hamming (BSD) distance between the
 /// query's image descriptor and each map descriptor. The authors' method.
@@ -13,6 +14,39 @@ pub struct DescriptorCost<'a> {
 impl CostModel for DescriptorCost<'_> {
     fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
         self.features.cost(q, v)
+    }
+
+    fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
+        pair_bounds(self.features, order)
+    }
+}
+
+/// Fast row bounds of one descriptor pair: [`simd::EuclidRows`] or
+/// [`simd::HammingRows`] (exact), else exact costs.
+fn pair_bounds<'s>(f: &'s FeaturePair, order: &[u32]) -> Box<dyn RowBounds + 's> {
+    match f.metric {
+        Metric::Euclidean => Box::new(simd::EuclidRows::new(&f.image, &f.map, order)),
+        Metric::Hamming => match simd::HammingRows::new(&f.image, &f.map, order) {
+            Some(h) => Box::new(h),
+            None => Box::new(ExactPairRows {
+                pair: f,
+                order: order.to_vec(),
+            }),
+        },
+    }
+}
+
+/// Exact costs of one pair as row bounds (rounded down to `f32`).
+struct ExactPairRows<'a> {
+    pair: &'a FeaturePair,
+    order: Vec<u32>,
+}
+
+impl RowBounds for ExactPairRows<'_> {
+    fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
+        for (o, &v) in out.iter_mut().zip(&self.order) {
+            *o = super::search::down_f32(self.pair.cost(q, v));
+        }
     }
 }
 
@@ -62,6 +96,40 @@ impl CostModel for FusedCost<'_> {
             .map(|(p, s)| p.cost(q, v) / s)
             .sum()
     }
+
+    fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
+        Box::new(FusedRows {
+            parts: self.parts.iter().map(|p| pair_bounds(p, order)).collect(),
+            scales: self.scales.clone(),
+        })
+    }
+}
+
+/// Row bounds of a fused cost: the parts' bounds, divided and summed in
+/// `f32` with a relative margin for the roundings.
+struct FusedRows<'a> {
+    parts: Vec<Box<dyn RowBounds + 'a>>,
+    scales: Vec<f64>,
+}
+
+impl RowBounds for FusedRows<'_> {
+    fn row(&self, step: usize, q: u32, out: &mut [f32]) {
+        let mut part = vec![0f32; out.len()];
+        out.fill(0.0);
+        for (p, &s) in self.parts.iter().zip(&self.scales) {
+            p.row(step, q, &mut part);
+            // Every term is ≥ 0; each f32 step loses at most 2^-24 relative,
+            // so (1 - 1e-6) per term keeps a lower bound for up to dozens of parts.
+            let w = (1.0 / s) as f32 * (1.0 - 1e-6);
+            for (o, &x) in out.iter_mut().zip(&part) {
+                *o += x.max(0.0) * w;
+            }
+        }
+        let shrink = 1.0 - 1e-6 * self.parts.len() as f32;
+        for o in out.iter_mut() {
+            *o *= shrink;
+        }
+    }
 }
 
 /// No descriptors at all: every step costs 0, so only the turn constraint
@@ -72,5 +140,139 @@ pub struct ZeroCost;
 impl CostModel for ZeroCost {
     fn cost(&self, _step: usize, _q: u32, _v: u32) -> f64 {
         0.0
+    }
+
+    fn bounds<'s>(&'s self, _order: &[u32]) -> Box<dyn RowBounds + 's> {
+        Box::new(ZeroRows)
+    }
+}
+
+struct ZeroRows;
+
+impl RowBounds for ZeroRows {
+    fn row(&self, _step: usize, _q: u32, out: &mut [f32]) {
+        out.fill(0.0);
+    }
+}
+
+/// Beyond the paper: the likelihood of an autoregressive Gaussian model of
+/// the image–map residuals along the route (a Gaussian HMM whose emission
+/// depends on the previous state). With `r_i = image[q_i] − map[v_i]`,
+///
+/// ```text
+/// cost_0 = Σ_k w_k (1 − ρ_k²) |r_0|²,     cost_i = Σ_k w_k |r_i − ρ_k r_{i−1}|²   (i ≥ 1)
+/// ```
+///
+/// i.e. `−log p(images | path)` up to constants, for residuals that follow
+/// `r_i = ρ r_{i−1} + e_i`, `e_i ~ N(0, σ²I)`, `w = 1/(2σ²)`, one process per
+/// descriptor pair `k`. Consecutive residuals of a true route are strongly
+/// correlated (neighbouring tiles and panoramas look alike), so summing
+/// independent distances counts the same evidence several times; this
+/// model counts only what is new at each step.
+///
+/// `ρ_k` and `σ_k` are not tuned: [`ResidualArCost::calibrate`] estimates
+/// them from pseudo-matches (the top-1 paths of the authors' search on the
+/// same queries), so no ground-truth pairing is used.
+pub struct ResidualArCost<'a> {
+    /// The descriptor pairs (Euclidean).
+    pub parts: Vec<&'a FeaturePair>,
+    /// Residual autocorrelation per pair.
+    pub rho: Vec<f64>,
+    /// Innovation weight `1/(2σ²)` per pair.
+    pub weight: Vec<f64>,
+}
+
+/// Residual `image[q] − map[v]` of one pair, in `f64`.
+fn residual(p: &FeaturePair, q: u32, v: u32, out: &mut [f64]) {
+    for ((o, &a), &b) in out
+        .iter_mut()
+        .zip(p.image.row(q as usize))
+        .zip(p.map.row(v as usize))
+    {
+        *o = f64::from(a) - f64::from(b);
+    }
+}
+
+impl<'a> ResidualArCost<'a> {
+    /// Estimates `ρ` (least squares of `r_i` on `r_{i−1}`, clamped to
+    /// `[0, 0.95]`) and `σ²` (mean squared innovation per dimension) of each
+    /// pair from `matches`: per route, the (query location, map location)
+    /// pairs along a path believed correct.
+    pub fn calibrate(parts: Vec<&'a FeaturePair>, matches: &[Vec<(u32, u32)>]) -> Self {
+        let mut rho = Vec::new();
+        let mut weight = Vec::new();
+        for p in &parts {
+            let dim = p.map.dim;
+            let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
+            let (mut num, mut den) = (0.0, 0.0);
+            for m in matches {
+                for w in m.windows(2) {
+                    residual(p, w[0].0, w[0].1, &mut a);
+                    residual(p, w[1].0, w[1].1, &mut b);
+                    num += a.iter().zip(&b).map(|(x, y)| x * y).sum::<f64>();
+                    den += a.iter().map(|x| x * x).sum::<f64>();
+                }
+            }
+            let r = if den > 0.0 {
+                (num / den).clamp(0.0, 0.95)
+            } else {
+                0.0
+            };
+            let (mut sq, mut count) = (0.0, 0usize);
+            for m in matches {
+                for w in m.windows(2) {
+                    residual(p, w[0].0, w[0].1, &mut a);
+                    residual(p, w[1].0, w[1].1, &mut b);
+                    sq += a
+                        .iter()
+                        .zip(&b)
+                        .map(|(x, y)| (y - r * x).powi(2))
+                        .sum::<f64>();
+                    count += dim;
+                }
+            }
+            let var = if count > 0 && sq > 0.0 {
+                sq / count as f64
+            } else {
+                1.0
+            };
+            rho.push(r);
+            weight.push(0.5 / var);
+        }
+        ResidualArCost { parts, rho, weight }
+    }
+}
+
+impl CostModel for ResidualArCost<'_> {
+    fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
+        self.parts
+            .iter()
+            .zip(self.rho.iter().zip(&self.weight))
+            .map(|(p, (&r, &w))| {
+                let d = p.cost(q, v);
+                w * (1.0 - r * r) * d * d
+            })
+            .sum()
+    }
+
+    fn edge_costs(&self) -> bool {
+        true
+    }
+
+    fn edge_cost(&self, _step: usize, q_prev: u32, q: u32, u: u32, v: u32) -> f64 {
+        let mut sum = 0.0;
+        for (p, (&r, &w)) in self.parts.iter().zip(self.rho.iter().zip(&self.weight)) {
+            let (x0, y0) = (p.image.row(q_prev as usize), p.map.row(u as usize));
+            let (x1, y1) = (p.image.row(q as usize), p.map.row(v as usize));
+            let mut e = 0.0;
+            for k in 0..x1.len() {
+                let r0 = f64::from(x0[k]) - f64::from(y0[k]);
+                let r1 = f64::from(x1[k]) - f64::from(y1[k]);
+                let d = r1 - r * r0;
+                e += d * d;
+            }
+            sum += w * e;
+        }
+        sum
     }
 }

@@ -1,11 +1,13 @@
 //! Stage 7a: route localisation over a location graph and its descriptors.
 //!
 //! * [`golden`]: the golden folder layout (graph, routes, turns, descriptors).
-//! * [`search`]: the fast exact search engine; [`brute`]: its plain reference.
+//! * [`search`]: the exact tree engine; [`bounded`]: the same search with
+//!   provably safe pruning (keep 100 %); [`brute`]: their plain reference.
 //! * [`cost`]: step-cost models (the authors' descriptors, fusion, turn-only).
 //! * [`results`]: ranks, accuracy curves and their CSV files.
 //! * [`simulate`]: seeded test routes for yah's own datasets.
 
+pub mod bounded;
 pub mod brute;
 pub mod cmd;
 pub mod cost;
@@ -13,13 +15,16 @@ pub mod golden;
 pub mod npy;
 pub mod results;
 pub mod search;
+pub mod simd;
 pub mod simulate;
 
 use rayon::prelude::*;
 
-use golden::{AreaGraph, Routes, TurnBits};
+use bounded::BoundedPlan;
+use cost::{DescriptorCost, ResidualArCost};
+use golden::{AreaGraph, FeaturePair, GoldenArea, Routes, TurnBits};
 use results::RouteRanks;
-use search::{CostModel, Query, SearchConfig, SearchGraph, Workspace, search_route};
+use search::{CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route};
 
 /// Searches every route of `routes` (in parallel) and returns their ranks.
 ///
@@ -36,7 +41,9 @@ pub fn localise_routes(
     localise_with(&sg, routes, turns, cost, cfg, method)
 }
 
-/// As [`localise_routes`], reusing a precomputed [`SearchGraph`].
+/// As [`localise_routes`], reusing a precomputed [`SearchGraph`]. Uses the
+/// bounded engine where it applies (keep 100 %), else the tree engine; both
+/// give exactly the authors' ranks.
 pub fn localise_with(
     sg: &SearchGraph<'_>,
     routes: &Routes,
@@ -45,6 +52,39 @@ pub fn localise_with(
     cfg: &SearchConfig,
     method: &str,
 ) -> RouteRanks {
+    localise_engine(sg, routes, turns, cost, cfg, method, Engine::Auto)
+}
+
+/// Which search engine runs (all give the same ranks).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// The bounded engine where it applies and pays (keep 100 %, no hard
+    /// turn constraint), else the tree engine.
+    Auto,
+    /// The bounded engine wherever it applies (else the tree engine).
+    Bounded,
+    /// Always the tree engine ([`search::search_route`]).
+    Tree,
+}
+
+/// As [`localise_with`], with the engine chosen.
+pub fn localise_engine(
+    sg: &SearchGraph<'_>,
+    routes: &Routes,
+    turns: Option<&TurnBits>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+    method: &str,
+    engine: Engine,
+) -> RouteRanks {
+    let plan = match engine {
+        // With the hard turn constraint the candidate set is small anyway
+        // and the tree engine is faster than the bounded engine's dense
+        // passes (measured on Union Square), so it runs there.
+        Engine::Auto if cfg.turns != TurnMode::Hard => BoundedPlan::new(sg, cost, cfg),
+        Engine::Bounded => BoundedPlan::new(sg, cost, cfg),
+        Engine::Auto | Engine::Tree => None,
+    };
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -53,12 +93,25 @@ pub fn localise_with(
         .map_init(Workspace::default, |ws, (r, route)| {
             let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
             let q = Query { route, turns: bits };
-            let out = search_route(sg, cost, cfg, q, ws);
+            let out = match &plan {
+                Some(p) => p.search_route(q, ws),
+                None => search_route(sg, cost, cfg, q, ws),
+            };
             bar.inc(1);
             out
         })
         .collect();
     bar.finish_and_clear();
+    if let Some(p) = &plan
+        && p.fallbacks() > 0
+    {
+        let (a, b) = p.fallback_reasons();
+        log::debug!(
+            "{method}: {} of {} routes re-run on the tree engine ({a} without a sentinel, {b} with a wrong bound)",
+            p.fallbacks(),
+            routes.routes.len()
+        );
+    }
     RouteRanks {
         method: method.to_string(),
         top: cfg.top,
@@ -66,8 +119,84 @@ pub fn localise_with(
     }
 }
 
+/// The top-1 candidate of every route at its full length (the path the
+/// search believes in), e.g. as pseudo-matches for calibration.
+pub fn top1_paths(
+    sg: &SearchGraph<'_>,
+    routes: &Routes,
+    turns: Option<&TurnBits>,
+    cost: &dyn CostModel,
+    cfg: &SearchConfig,
+) -> Vec<Vec<u32>> {
+    let plan = BoundedPlan::new(sg, cost, cfg);
+    routes
+        .routes
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || {
+                let mut ws = Workspace::default();
+                ws.record_tops = true;
+                ws
+            },
+            |ws, (r, route)| {
+                let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
+                let q = Query { route, turns: bits };
+                match &plan {
+                    Some(p) => p.search_route(q, ws),
+                    None => search_route(sg, cost, cfg, q, ws),
+                };
+                ws.tops
+                    .last()
+                    .and_then(|t| t.first())
+                    .cloned()
+                    .unwrap_or_default()
+            },
+        )
+        .collect()
+}
+
+/// The AR model of `pairs`, calibrated on pseudo-matches: the top-1 paths
+/// of the authors' search (first pair, same turn setting, full length).
+pub fn calibrated_ar<'a>(
+    sg: &SearchGraph<'_>,
+    area: &GoldenArea,
+    pairs: Vec<&'a FeaturePair>,
+    turns: Option<&TurnBits>,
+    cfg: &SearchConfig,
+) -> ResidualArCost<'a> {
+    let first = DescriptorCost { features: pairs[0] };
+    let authors = SearchConfig {
+        keep_pct: 100.0,
+        ..*cfg
+    };
+    let paths = top1_paths(sg, &area.routes, turns, &first, &authors);
+    let matches: Vec<Vec<(u32, u32)>> = area
+        .routes
+        .routes
+        .iter()
+        .zip(&paths)
+        .filter(|(r, p)| r.len() == p.len())
+        .map(|(r, p)| r.iter().copied().zip(p.iter().copied()).collect())
+        .collect();
+    ResidualArCost::calibrate(pairs, &matches)
+}
+
 /// The authors' method label: `<features>[_turns<T>]_keep<P>`.
 pub fn method_label(features: &str, turns: Option<u32>, keep_pct: f64) -> String {
     let t = turns.map_or(String::new(), |t| format!("_turns{t}"));
     format!("{features}{t}_keep{keep_pct}")
+}
+
+/// As [`method_label`], with a soft turn penalty: `<features>_softturns<T>p<P>_keep<K>`.
+pub fn method_label_soft(
+    features: &str,
+    turns: Option<u32>,
+    penalty: Option<f64>,
+    keep_pct: f64,
+) -> String {
+    match (turns, penalty) {
+        (Some(t), Some(p)) => format!("{features}_softturns{t}p{p}_keep{keep_pct}"),
+        _ => method_label(features, turns, keep_pct),
+    }
 }

@@ -1,0 +1,1216 @@
+//! The bounded exact engine: the authors' search without culling (keep
+//! 100 %), with pruning that provably keeps the exact top-k at every length.
+//!
+//! ## Why it is exact
+//!
+//! Write `T_i` for the score of the `top`-th candidate of the authors' full
+//! search at step `i` (0-based; candidates of `i+1` locations). Suppose we
+//! have numbers `U_i ≥ T_i`, and lower bounds `L_j(v) ≤ cost_j(v)` of every
+//! step cost. Let
+//!
+//! ```text
+//! g_i(v) = max( U_i , max over allowed edges v→s of  g_{i+1}(s) − L_{i+1}(s) − pen_i(v,s) )
+//! ```
+//!
+//! (a max-plus backward pass; `pen` is the turn penalty of the edge, `+∞`
+//! for an edge the hard constraint forbids). Then `g_i(v) ≥ U_k − h` for
+//! every later step `k` and every continuation of cost at least `h`, so a
+//! candidate ending at `v` at step `i` with score `> g_i(v)` can neither be
+//! among the top-k at step `i` nor be the prefix of one at any later step:
+//! it is dropped without changing any result. Everything kept is a genuine
+//! candidate of the full search, scored and ordered exactly as there (the
+//! tree of [`super::search`], exact `f64` costs, the authors' tie order).
+//!
+//! * `L` comes from [`CostModel::bounds`]: for descriptor costs an `f32`
+//!   SIMD distance with a proven error margin.
+//! * `U_i` comes from a forward Viterbi pass over the lower bounds: the best
+//!   walks to the best few end states, re-scored exactly, and kept only if
+//!   they are simple paths (so real candidates). `U_i` is the worst of the
+//!   first `top` such paths, or `+∞` when fewer are found.
+//! * After the search we check `score(top-th kept) ≤ U_i` at every step; it
+//!   implies `T_i ≤ U_i`, so the result is certified. If a check fails the
+//!   route is re-run on the tree engine (counted in [`BoundedPlan::fallbacks`]).
+//!
+//! The floor quirk of the culling formula (`floor(n/100·100)` may be `n−1`,
+//! dropping the worst candidate) needs the full count `n`, which pruning
+//! does not know. While nothing has been pruned the engine applies it
+//! exactly. Afterwards it keeps a few *sentinels*: pruned candidates of the
+//! full search, extended every step, that are worse than every kept
+//! candidate. The quirk drops the single worst candidate of the full
+//! search, which then is not a kept one; the worst sentinel is retired each
+//! step (it might be the one dropped). If no sentinel is worse than the
+//! kept candidates the route falls back to the tree engine.
+//!
+//! The simple-path rule and the turn rules are applied to every kept
+//! candidate exactly as in the tree engine; the bounds may ignore them
+//! (they only get looser), so short cycles are no problem.
+//!
+//! Dense work per route is five passes over `steps × locations` values
+//! (bounds, Viterbi, backward), laid out so that most edges `v → s` become
+//! `p → p+1` in a chain numbering of the locations ([`Layout`]): the passes
+//! are shifted vector operations plus a short list of other edges.
+
+use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
+
+use super::golden::{AreaGraph, turn_bit};
+use super::search::{
+    CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode, Workspace,
+    cull, search_route, select_top,
+};
+
+/// How many sentinels are kept.
+const SENTINELS: usize = 64;
+
+/// A location numbering in which most edges go from position `p` to `p+1`
+/// (chains of single-successor locations become runs), with the remaining
+/// edges listed apart.
+pub(crate) struct Layout {
+    /// Position → location.
+    pub(crate) node: Vec<u32>,
+    /// Location → position.
+    pub(crate) pos: Vec<u32>,
+    /// CSR edge index of `node[p] → node[p+1]`, or [`NONE`].
+    pub(crate) chain: Vec<u32>,
+    /// The other edges, by source position.
+    pub(crate) exc: Vec<Exc>,
+    /// The other edges again, by target position, each with its back-pointer
+    /// code (1-based index among the target's other in-edges).
+    pub(crate) exc_in: Vec<(Exc, u8)>,
+    /// Every position has at most 254 other in-edges (codes fit a byte).
+    pub(crate) codes_fit: bool,
+}
+
+/// An edge outside the chains.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Exc {
+    /// Source position.
+    pub(crate) from: u32,
+    /// Target position.
+    pub(crate) to: u32,
+    /// CSR edge index.
+    pub(crate) edge: u32,
+}
+
+impl Layout {
+    /// Builds the chain numbering: each location takes its first successor
+    /// that nobody took yet as its chain successor; chains are laid out from
+    /// their heads, cycles are cut.
+    pub(crate) fn new(graph: &AreaGraph, edge_start: &[u32]) -> Layout {
+        let n = graph.len();
+        let target = |v: usize, e: u32| graph.successors(v as u32)[(e - edge_start[v]) as usize];
+        let mut next = vec![NONE; n];
+        let mut has_pred = vec![false; n];
+        for (v, nx) in next.iter_mut().enumerate() {
+            for (o, &s) in graph.successors(v as u32).iter().enumerate() {
+                if s as usize != v && !has_pred[s as usize] {
+                    has_pred[s as usize] = true;
+                    *nx = edge_start[v] + o as u32;
+                    break;
+                }
+            }
+        }
+        let mut node = Vec::with_capacity(n);
+        let mut placed = vec![false; n];
+        let heads: Vec<usize> = (0..n).filter(|&v| !has_pred[v]).chain(0..n).collect();
+        for h in heads {
+            let mut v = h;
+            while !placed[v] {
+                placed[v] = true;
+                node.push(v as u32);
+                if next[v] == NONE {
+                    break;
+                }
+                v = target(v, next[v]) as usize;
+            }
+        }
+        let mut pos = vec![0u32; n];
+        for (p, &v) in node.iter().enumerate() {
+            pos[v as usize] = p as u32;
+        }
+        let chain: Vec<u32> = (0..n)
+            .map(|p| {
+                let v = node[p] as usize;
+                let e = next[v];
+                if e != NONE && p + 1 < n && node[p + 1] == target(v, e) {
+                    e
+                } else {
+                    NONE
+                }
+            })
+            .collect();
+        let mut exc = Vec::new();
+        for p in 0..n {
+            let v = node[p] as usize;
+            for (o, &s) in graph.successors(v as u32).iter().enumerate() {
+                let e = edge_start[v] + o as u32;
+                if chain[p] != e {
+                    exc.push(Exc {
+                        from: p as u32,
+                        to: pos[s as usize],
+                        edge: e,
+                    });
+                }
+            }
+        }
+        let mut by_to: Vec<Exc> = exc.clone();
+        by_to.sort_by_key(|e| (e.to, e.from, e.edge));
+        let mut exc_in = Vec::with_capacity(by_to.len());
+        let mut codes_fit = true;
+        let mut k = 0usize;
+        for (i, e) in by_to.iter().enumerate() {
+            k = if i > 0 && by_to[i - 1].to == e.to {
+                k + 1
+            } else {
+                0
+            };
+            if k >= 254 {
+                codes_fit = false;
+            }
+            exc_in.push((*e, (k.min(253) + 1) as u8));
+        }
+        Layout {
+            node,
+            pos,
+            chain,
+            exc,
+            exc_in,
+            codes_fit,
+        }
+    }
+}
+
+/// A prepared bounded search: one graph, one cost model, one configuration.
+pub struct BoundedPlan<'a> {
+    sg: &'a SearchGraph<'a>,
+    cost: &'a dyn CostModel,
+    rows: Box<dyn RowBounds + 'a>,
+    cfg: SearchConfig,
+    /// Per turn-bit state (no bit, 0, 1): the penalty of the chain edge
+    /// leaving each position (`+∞`: no chain edge, or forbidden).
+    chain_pen: [Vec<f64>; 3],
+    chain_pen32: [Vec<f32>; 3],
+    /// The same for the other edges (indexed like `Layout::exc`, and for
+    /// `exc_in` by position in that list).
+    exc_pen: [Vec<f64>; 3],
+    exc_in_pen32: [Vec<f32>; 3],
+    /// Whether each chain edge / other edge is allowed (penalty finite).
+    chain_allow: [Vec<u8>; 3],
+    exc_allow: [Vec<bool>; 3],
+    fallbacks: AtomicUsize,
+    /// Candidates dropped by the bounds (all routes).
+    pruned: AtomicUsize,
+    /// Fallbacks for want of a sentinel, and for an upper bound found wrong.
+    fail_sentinel: AtomicUsize,
+    fail_bound: AtomicUsize,
+}
+
+/// Penalty of edge `v → s` under the turn rule, for a step whose query bit
+/// is `qbit`: 0, the soft penalty, or `+∞` (hard, differing bit).
+fn edge_penalty(graph: &AreaGraph, cfg: &SearchConfig, v: u32, s: u32, qbit: Option<bool>) -> f64 {
+    let Some(q) = qbit else { return 0.0 };
+    let differs = turn_bit(graph.yaw(v), graph.yaw(s), cfg.turn_threshold_deg) != q;
+    match cfg.turns {
+        TurnMode::Hard if differs => f64::INFINITY,
+        TurnMode::Soft(p) if differs => p,
+        _ => 0.0,
+    }
+}
+
+const QSTATES: [Option<bool>; 3] = [None, Some(false), Some(true)];
+
+fn qstate(turns: &[bool], i: usize) -> usize {
+    match turns.get(i) {
+        None => 0,
+        Some(false) => 1,
+        Some(true) => 2,
+    }
+}
+
+impl<'a> BoundedPlan<'a> {
+    /// Prepares the bounded engine, or `None` where it does not apply
+    /// (culling below 100 %, top 0, edge costs, or a graph whose layout does
+    /// not fit).
+    pub fn new(
+        sg: &'a SearchGraph<'a>,
+        cost: &'a dyn CostModel,
+        cfg: &SearchConfig,
+    ) -> Option<BoundedPlan<'a>> {
+        let lay = &sg.layout;
+        if cfg.keep_pct < 100.0
+            || cfg.top == 0
+            || !lay.codes_fit
+            || sg.graph.is_empty()
+            || cost.edge_costs()
+        {
+            return None;
+        }
+        if let TurnMode::Soft(p) = cfg.turns
+            && !(p.is_finite() && p >= 0.0)
+        {
+            return None;
+        }
+        let graph = sg.graph;
+        let n = graph.len();
+        let src = |e: &Exc| lay.node[e.from as usize];
+        let dst = |e: &Exc| lay.node[e.to as usize];
+        let mut chain_pen: [Vec<f64>; 3] = Default::default();
+        let mut exc_pen: [Vec<f64>; 3] = Default::default();
+        let mut exc_in_pen32: [Vec<f32>; 3] = Default::default();
+        for (k, &qbit) in QSTATES.iter().enumerate() {
+            chain_pen[k] = (0..n)
+                .map(|p| {
+                    if lay.chain[p] == NONE {
+                        f64::INFINITY
+                    } else {
+                        edge_penalty(graph, cfg, lay.node[p], lay.node[p + 1], qbit)
+                    }
+                })
+                .collect();
+            exc_pen[k] = lay
+                .exc
+                .iter()
+                .map(|e| edge_penalty(graph, cfg, src(e), dst(e), qbit))
+                .collect();
+            exc_in_pen32[k] = lay
+                .exc_in
+                .iter()
+                .map(|(e, _)| edge_penalty(graph, cfg, src(e), dst(e), qbit) as f32)
+                .collect();
+        }
+        let chain_pen32 = chain_pen
+            .clone()
+            .map(|v| v.into_iter().map(|x| x as f32).collect());
+        let chain_allow = chain_pen
+            .clone()
+            .map(|v| v.into_iter().map(|x| u8::from(x.is_finite())).collect());
+        let exc_allow = exc_pen
+            .clone()
+            .map(|v| v.into_iter().map(f64::is_finite).collect());
+        Some(BoundedPlan {
+            sg,
+            cost,
+            rows: cost.bounds(&lay.node),
+            cfg: *cfg,
+            chain_pen,
+            chain_pen32,
+            exc_pen,
+            exc_in_pen32,
+            chain_allow,
+            exc_allow,
+            fallbacks: AtomicUsize::new(0),
+            pruned: AtomicUsize::new(0),
+            fail_sentinel: AtomicUsize::new(0),
+            fail_bound: AtomicUsize::new(0),
+        })
+    }
+
+    /// How many routes so far could not be certified and were re-run on the
+    /// tree engine.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks.load(AtOrd::Relaxed)
+    }
+
+    /// Why routes fell back: (a candidate that the floor quirk may have
+    /// dropped reached the top-k, an upper bound `U` below the true
+    /// `top`-th score).
+    pub fn fallback_reasons(&self) -> (usize, usize) {
+        (
+            self.fail_sentinel.load(AtOrd::Relaxed),
+            self.fail_bound.load(AtOrd::Relaxed),
+        )
+    }
+
+    /// How many candidates the bounds dropped so far (all routes, certified
+    /// or not).
+    pub fn pruned(&self) -> usize {
+        self.pruned.load(AtOrd::Relaxed)
+    }
+
+    /// Searches one route: exactly [`search_route`]'s ranks (and, when
+    /// recorded, top candidates).
+    pub fn search_route(&self, query: Query<'_>, ws: &mut Workspace) -> Vec<Rank> {
+        if query.route.is_empty() {
+            ws.tops.clear();
+            return Vec::new();
+        }
+        match self.try_route(query, ws) {
+            Some(r) => r,
+            None => {
+                self.fallbacks.fetch_add(1, AtOrd::Relaxed);
+                search_route(self.sg, self.cost, &self.cfg, query, ws)
+            }
+        }
+    }
+
+    /// The bounded search; `None` when the result cannot be certified.
+    fn try_route(&self, query: Query<'_>, ws: &mut Workspace) -> Option<Vec<Rank>> {
+        let n = self.sg.graph.len();
+        let len = query.route.len();
+        let b = &mut ws.bounded;
+        b.prepare(n, len);
+        for (i, &q) in query.route.iter().enumerate() {
+            self.rows.row(i, q, &mut b.lb[i * n..(i + 1) * n]);
+        }
+        b.qs.clear();
+        b.qs.extend((0..len).map(|i| qstate(query.turns, i) as u8));
+        let k2 = 2 * self.cfg.top + 2;
+        viterbi(self, b, n, len, k2);
+        self.upper_bounds(query, b, n, len);
+        backward(self, b, n, len);
+        self.forward(query, ws)
+    }
+
+    /// `U_i`: the `top`-th best exact score among distinct real candidates
+    /// at step `i`: the Viterbi walks to the best end states that are simple
+    /// paths, and a small beam of such paths carried forward (long walks
+    /// often loop, so the beam keeps `U` finite). `+∞` if fewer are found.
+    fn upper_bounds(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+        let sg = self.sg;
+        let graph = sg.graph;
+        let width = 2 * self.cfg.top;
+        b.u.clear();
+        b.walks.reset();
+        b.costs.reset();
+        b.ub_tree.clear();
+        b.beam.clear();
+        for i in 0..len {
+            b.pool_ub.clear();
+            // The beam, one step on.
+            if i > 0 {
+                let qbit = query.turns.get(i - 1).copied();
+                for k in 0..b.beam.len() {
+                    let c = b.beam[k];
+                    let v = b.ub_tree.loc[c as usize];
+                    let e0 = sg.edge_start[v as usize] as usize;
+                    for (o, &s) in graph.successors(v).iter().enumerate() {
+                        if (sg.back_dist[e0 + o] as usize) < i && b.ub_tree.on_path(c, s) {
+                            continue;
+                        }
+                        let pen = edge_penalty(graph, &self.cfg, v, s, qbit);
+                        if pen.is_infinite() {
+                            continue;
+                        }
+                        let d = costs_exact(&mut b.costs, self.cost, i, query.route[i], s);
+                        let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
+                        let id = b.ub_tree.push(s, c, sc, o as u8);
+                        b.pool_ub.push(id);
+                    }
+                }
+            }
+            // The Viterbi walks.
+            for c in b.cand_start[i]..b.cand_start[i + 1] {
+                let p = b.cands[c].1;
+                let id = self.walk(query, b, n, i, p);
+                if id != NONE && !b.pool_ub.iter().any(|&x| same_path(&b.ub_tree, x, id)) {
+                    b.pool_ub.push(id);
+                }
+            }
+            let tree = &b.ub_tree;
+            b.pool_ub
+                .sort_by(|&x, &y| tree.score[x as usize].total_cmp(&tree.score[y as usize]));
+            b.u.push(if b.pool_ub.len() >= self.cfg.top {
+                tree.score[b.pool_ub[self.cfg.top - 1] as usize]
+            } else {
+                f64::INFINITY
+            });
+            b.beam.clear();
+            b.beam.extend(b.pool_ub.iter().take(width));
+        }
+    }
+
+    /// The Viterbi walk ending at position `p` at step `i` as a node of the
+    /// bound tree (exactly scored), or [`NONE`] when it is not a simple path
+    /// (memoised).
+    fn walk(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, i: usize, p: u32) -> u32 {
+        let key = ((i as u64) << 32) | u64::from(p);
+        if let Some(w) = b.walks.get(key) {
+            return w;
+        }
+        let lay = &self.sg.layout;
+        let w = lay.node[p as usize];
+        let id = if i == 0 {
+            let c = b.exact(self.cost, 0, query.route[0], w);
+            b.ub_tree.push(w, NONE, c, 0)
+        } else {
+            let (pp, e) = pred(lay, &b.bp[i * n..(i + 1) * n], p);
+            let parent = if pp == NONE {
+                NONE
+            } else {
+                self.walk(query, b, n, i - 1, pp)
+            };
+            if parent == NONE {
+                NONE
+            } else {
+                let v = lay.node[pp as usize];
+                let repeats =
+                    (self.sg.back_dist[e as usize] as usize) < i && b.ub_tree.on_path(parent, w);
+                let qbit = query.turns.get(i - 1).copied();
+                let pen = edge_penalty(self.sg.graph, &self.cfg, v, w, qbit);
+                if repeats || pen.is_infinite() {
+                    NONE
+                } else {
+                    let d = b.exact(self.cost, i, query.route[i], w);
+                    let sc =
+                        b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
+                    let ord = (e - self.sg.edge_start[v as usize]) as u8;
+                    b.ub_tree.push(w, parent, sc, ord)
+                }
+            }
+        };
+        b.walks.insert(key, id);
+        id
+    }
+
+    /// The pruned search on the candidate tree.
+    fn forward(&self, query: Query<'_>, ws: &mut Workspace) -> Option<Vec<Rank>> {
+        let sg = self.sg;
+        let graph = sg.graph;
+        let lay = &sg.layout;
+        let cfg = &self.cfg;
+        let n = graph.len();
+        let len = query.route.len();
+        let t_deg = cfg.turn_threshold_deg;
+        let Workspace {
+            tree,
+            record_tops,
+            tops,
+            bounded: b,
+            ..
+        } = ws;
+        tops.clear();
+        tree.clear();
+        let umax =
+            b.u.iter()
+                .filter(|u| u.is_finite())
+                .fold(0.0f64, |a, &u| a.max(u.abs()));
+        let slack = 1e-7 * (1.0 + umax);
+        let BoundedWs {
+            lb,
+            g,
+            reach,
+            unc,
+            walks_n,
+            u,
+            costs,
+            cur,
+            next,
+            sent,
+            pool,
+            top,
+            ..
+        } = b;
+        cur.clear();
+        sent.clear();
+        pool.clear();
+        // The last step at which descendants of pruned candidates may exist
+        // (`None`: nothing pruned). Where none can, the kept candidates are
+        // the full search's, and its culling is applied exactly.
+        let mut dmax: Option<usize> = None;
+        let note =
+            |d: &mut Option<usize>, r: u16| *d = Some(d.map_or(r as usize, |x| x.max(r as usize)));
+        // Step 0: the roots that pass, and a few pruned ones as sentinels.
+        let q0 = query.route[0];
+        for p in 0..n {
+            let v = lay.node[p];
+            let gp = f64::from(g[p]) + slack;
+            let l = f64::from(lb[p]);
+            if l > gp {
+                note(&mut dmax, reach[p]);
+                pool.offer(Pend {
+                    parent: NONE,
+                    loc: v,
+                    ord: 0,
+                    score: l,
+                    exact: false,
+                    pri: reach[p],
+                });
+                continue;
+            }
+            let c = costs_exact(costs, self.cost, 0, q0, v);
+            if c <= gp {
+                cur.push(tree.push(v, NONE, c, 0));
+            } else {
+                note(&mut dmax, reach[p]);
+                pool.offer(Pend {
+                    parent: NONE,
+                    loc: v,
+                    ord: 0,
+                    score: c,
+                    exact: true,
+                    pri: reach[p],
+                });
+            }
+        }
+        let mut dropped = n - cur.len();
+        unc.clear();
+        unc.resize(tree.loc.len(), false);
+        self.adopt(query, 0, tree, costs, pool, sent);
+        let mut ranks = Vec::with_capacity(len);
+        for i in 0..len {
+            let m = i + 1;
+            let complete = dmax.is_none_or(|d| d < i);
+            // Candidates that the full search may have dropped by the floor
+            // quirk are marked uncertain (with their descendants); the result
+            // stands as long as none of them reaches the top-k.
+            let n_unc = cur.iter().filter(|&&c| unc[c as usize]).count();
+            if complete && n_unc == 0 {
+                cull(tree, cur, cfg.kept(cur.len()));
+            } else {
+                let n_hi = cur.len();
+                let quirk_possible = if complete {
+                    (n_hi - n_unc..=n_hi).any(|k| cfg.kept(k) < k)
+                } else {
+                    // At most as many candidates as walks.
+                    walks_n[i] > cfg.cull_above as f64
+                };
+                let worst = cur
+                    .iter()
+                    .copied()
+                    .filter(|&c| !unc[c as usize])
+                    .max_by(|&a, &b| tree.cmp(a, b));
+                if let (true, Some(worst)) = (quirk_possible, worst) {
+                    // A sentinel (a candidate of the full search) worse than
+                    // every certain kept candidate shows the quirk cannot
+                    // hit one; otherwise the worst is marked.
+                    let certified = !complete
+                        && sent
+                            .iter()
+                            .copied()
+                            .max_by(|&a, &b| tree.cmp(a, b))
+                            .is_some_and(|s| tree.cmp(s, worst) == std::cmp::Ordering::Greater);
+                    if !certified {
+                        unc[worst as usize] = true;
+                    }
+                }
+            }
+            select_top(tree, cur, cfg.top, top);
+            if top.iter().any(|&c| unc[c as usize]) {
+                self.fail_sentinel.fetch_add(1, AtOrd::Relaxed);
+                return None;
+            }
+            if !complete && (top.len() < cfg.top || tree.score[top[cfg.top - 1] as usize] > u[i]) {
+                self.fail_bound.fetch_add(1, AtOrd::Relaxed);
+                return None;
+            }
+            let rank = top
+                .iter()
+                .position(|&c| tree.matches(c, query.route, m, cfg.window))
+                .map_or(0, |k| (k + 1) as Rank);
+            ranks.push(rank);
+            if *record_tops {
+                tops.push(top.iter().map(|&c| tree.path(c)).collect());
+            }
+            if m == len {
+                break;
+            }
+            let qn = query.route[m];
+            let qbit = query.turns.get(m - 1).copied();
+            let (gi, li, oki) = (
+                &g[m * n..(m + 1) * n],
+                &lb[m * n..(m + 1) * n],
+                &reach[m * n..],
+            );
+            next.clear();
+            pool.clear();
+            for &c in cur.iter() {
+                let ci = c as usize;
+                let v = tree.loc[ci];
+                let base = tree.score[ci];
+                let e0 = sg.edge_start[v as usize] as usize;
+                for (o, &s) in graph.successors(v).iter().enumerate() {
+                    if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
+                        continue;
+                    }
+                    let mut penalty = None;
+                    let differs = |q: bool| turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q;
+                    match (cfg.turns, qbit) {
+                        (TurnMode::Hard, Some(q)) if differs(q) => continue,
+                        (TurnMode::Soft(p), Some(q)) if differs(q) => penalty = Some(p),
+                        _ => {}
+                    }
+                    let p2 = lay.pos[s as usize] as usize;
+                    let gp = f64::from(gi[p2]) + slack;
+                    let lower = base + (penalty.unwrap_or(0.0) + f64::from(li[p2]));
+                    let pend = |score: f64, exact: bool| Pend {
+                        parent: c,
+                        loc: s,
+                        ord: o as u8,
+                        score,
+                        exact,
+                        pri: oki[p2],
+                    };
+                    if lower > gp {
+                        note(&mut dmax, oki[p2]);
+                        dropped += 1;
+                        pool.offer(pend(lower, false));
+                        continue;
+                    }
+                    let d = costs_exact(costs, self.cost, m, qn, s);
+                    let sc = base + penalty.map_or(d, |p| p + d);
+                    if sc <= gp {
+                        next.push(tree.push(s, c, sc, o as u8));
+                    } else {
+                        note(&mut dmax, oki[p2]);
+                        dropped += 1;
+                        pool.offer(pend(sc, true));
+                    }
+                }
+            }
+            unc.resize(tree.loc.len(), false);
+            for &c in next.iter() {
+                unc[c as usize] = unc[tree.parent[c as usize] as usize];
+            }
+            // Sentinels: all but the worst go on (the worst may be the one
+            // the quirk drops).
+            if let Some(worst) = sent.iter().copied().max_by(|&a, &b| tree.cmp(a, b)) {
+                for k in 0..sent.len() {
+                    let c = sent[k];
+                    if c == worst {
+                        continue;
+                    }
+                    let ci = c as usize;
+                    let v = tree.loc[ci];
+                    let base = tree.score[ci];
+                    let e0 = sg.edge_start[v as usize] as usize;
+                    for (o, &s) in graph.successors(v).iter().enumerate() {
+                        if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
+                            continue;
+                        }
+                        let pen = edge_penalty(graph, cfg, v, s, qbit);
+                        if pen.is_infinite() {
+                            continue;
+                        }
+                        let d = costs_exact(costs, self.cost, m, qn, s);
+                        let sc = base + if pen != 0.0 { pen + d } else { d };
+                        let p2 = lay.pos[s as usize] as usize;
+                        pool.offer(Pend {
+                            parent: c,
+                            loc: s,
+                            ord: o as u8,
+                            score: sc,
+                            exact: true,
+                            pri: oki[p2],
+                        });
+                    }
+                }
+            }
+            self.adopt(query, m, tree, costs, pool, sent);
+            std::mem::swap(cur, next);
+        }
+        self.pruned.fetch_add(dropped, AtOrd::Relaxed);
+        Some(ranks)
+    }
+
+    /// Makes the pooled candidates the new sentinels (scoring them exactly).
+    fn adopt(
+        &self,
+        query: Query<'_>,
+        step: usize,
+        tree: &mut super::search::Tree,
+        costs: &mut StampMap<f64>,
+        pool: &mut Pool,
+        sent: &mut Vec<u32>,
+    ) {
+        sent.clear();
+        for p in std::mem::take(&mut pool.items) {
+            let score = if p.exact {
+                p.score
+            } else {
+                let d = costs_exact(costs, self.cost, step, query.route[step], p.loc);
+                if p.parent == NONE {
+                    d
+                } else {
+                    let v = tree.loc[p.parent as usize];
+                    let qbit = query.turns.get(step - 1).copied();
+                    let pen = edge_penalty(self.sg.graph, &self.cfg, v, p.loc, qbit);
+                    tree.score[p.parent as usize] + if pen != 0.0 { pen + d } else { d }
+                }
+            };
+            sent.push(tree.push(p.loc, p.parent, score, p.ord));
+        }
+    }
+}
+
+/// A pruned candidate offered as a sentinel.
+#[derive(Debug, Clone, Copy)]
+struct Pend {
+    parent: u32,
+    loc: u32,
+    ord: u8,
+    /// Exact score, or a lower bound of it when `!exact`.
+    score: f64,
+    exact: bool,
+    /// The last step a walk from here can reach.
+    pri: u16,
+}
+
+/// The sentinel offers of one step: keeps the [`SENTINELS`] best, those
+/// that can go on longest first, then the highest scores (the likeliest to
+/// stay worse than every kept candidate).
+#[derive(Default)]
+struct Pool {
+    items: Vec<Pend>,
+    /// Index of the weakest item once full.
+    min: usize,
+}
+
+impl Pool {
+    fn key(p: &Pend) -> (u16, f64) {
+        (p.pri, p.score)
+    }
+
+    fn clear(&mut self) {
+        self.items.clear();
+    }
+
+    fn recompute_min(&mut self) {
+        let mut m = 0;
+        for (i, x) in self.items.iter().enumerate() {
+            if Self::key(x) < Self::key(&self.items[m]) {
+                m = i;
+            }
+        }
+        self.min = m;
+    }
+
+    fn offer(&mut self, p: Pend) {
+        if self.items.len() < SENTINELS {
+            self.items.push(p);
+            if self.items.len() == SENTINELS {
+                self.recompute_min();
+            }
+        } else if Self::key(&p) > Self::key(&self.items[self.min]) {
+            self.items[self.min] = p;
+            self.recompute_min();
+        }
+    }
+}
+
+fn costs_exact(
+    memo: &mut StampMap<f64>,
+    model: &dyn CostModel,
+    step: usize,
+    q: u32,
+    v: u32,
+) -> f64 {
+    let key = ((step as u64) << 32) | u64::from(v);
+    if let Some(c) = memo.get(key) {
+        return c;
+    }
+    let c = model.cost(step, q, v);
+    memo.insert(key, c);
+    c
+}
+
+/// The back-pointer of position `p` (one step): the predecessor position
+/// and the edge, or `(NONE, NONE)`.
+fn pred(lay: &Layout, bp_row: &[u8], p: u32) -> (u32, u32) {
+    let code = bp_row[p as usize];
+    if code == 0 {
+        if p == 0 || lay.chain[p as usize - 1] == NONE {
+            return (NONE, NONE);
+        }
+        (p - 1, lay.chain[p as usize - 1])
+    } else {
+        let start = lay.exc_in.partition_point(|(e, _)| e.to < p);
+        let (e, _) = lay.exc_in[start + code as usize - 1];
+        (e.from, e.edge)
+    }
+}
+
+/// Whether two nodes of one tree (same step) hold the same path.
+fn same_path(tree: &Tree, mut a: u32, mut b: u32) -> bool {
+    while a != b {
+        if a == NONE || b == NONE || tree.loc[a as usize] != tree.loc[b as usize] {
+            return false;
+        }
+        a = tree.parent[a as usize];
+        b = tree.parent[b as usize];
+    }
+    true
+}
+
+/// Buffers of the bounded engine (inside [`Workspace`]).
+#[derive(Default)]
+pub(crate) struct BoundedWs {
+    /// Lower bounds, `len × n`, by position.
+    lb: Vec<f32>,
+    /// `g_i` rounded up to `f32`, `len × n`.
+    g: Vec<f32>,
+    /// The last step a walk from here can reach (turn rules kept), `len × n`.
+    reach: Vec<u16>,
+    /// Per tree node: possibly dropped by the full search's floor quirk.
+    unc: Vec<bool>,
+    /// Viterbi back-pointer codes, `len × n`.
+    bp: Vec<u8>,
+    fa: Vec<f32>,
+    fb: Vec<f32>,
+    ga: Vec<f64>,
+    gb: Vec<f64>,
+    t: Vec<f64>,
+    qs: Vec<u8>,
+    cands: Vec<(f32, u32)>,
+    cand_start: Vec<usize>,
+    /// Walk counts per step (upper bounds of the full candidate counts).
+    walks_n: Vec<f64>,
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+    u: Vec<f64>,
+    costs: StampMap<f64>,
+    /// Viterbi walks materialised in `ub_tree` (node or [`NONE`]).
+    walks: StampMap<u32>,
+    ub_tree: Tree,
+    beam: Vec<u32>,
+    pool_ub: Vec<u32>,
+    cur: Vec<u32>,
+    next: Vec<u32>,
+    sent: Vec<u32>,
+    pool: Pool,
+    top: Vec<u32>,
+}
+
+impl BoundedWs {
+    fn prepare(&mut self, n: usize, len: usize) {
+        let cells = n * len;
+        for v in [&mut self.lb, &mut self.g] {
+            v.resize(cells, 0.0);
+        }
+        self.reach.resize(cells, 0);
+        self.bp.resize(cells, 0);
+        for v in [&mut self.fa, &mut self.fb] {
+            v.resize(n, 0.0);
+        }
+        for v in [&mut self.ga, &mut self.gb, &mut self.t] {
+            v.resize(n, 0.0);
+        }
+    }
+
+    fn exact(&mut self, model: &dyn CostModel, step: usize, q: u32, v: u32) -> f64 {
+        costs_exact(&mut self.costs, model, step, q, v)
+    }
+}
+
+/// A small open-addressing map from `u64` keys, cleared in O(1) by a
+/// generation stamp.
+pub(crate) struct StampMap<V> {
+    keys: Vec<u64>,
+    vals: Vec<V>,
+    stamp: Vec<u32>,
+    generation: u32,
+    len: usize,
+}
+
+impl<V> Default for StampMap<V> {
+    fn default() -> Self {
+        StampMap {
+            keys: Vec::new(),
+            vals: Vec::new(),
+            stamp: Vec::new(),
+            generation: 1,
+            len: 0,
+        }
+    }
+}
+
+impl<V: Copy + Default> StampMap<V> {
+    fn reset(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        self.len = 0;
+        if self.keys.is_empty() {
+            self.grow(1 << 10);
+        }
+    }
+
+    fn grow(&mut self, cap: usize) {
+        let old: Vec<(u64, V)> = (0..self.keys.len())
+            .filter(|&i| self.stamp[i] == self.generation)
+            .map(|i| (self.keys[i], self.vals[i]))
+            .collect();
+        self.keys = vec![0; cap];
+        self.vals = vec![V::default(); cap];
+        self.stamp = vec![0; cap];
+        self.len = 0;
+        for (k, v) in old {
+            self.insert(k, v);
+        }
+    }
+
+    #[inline]
+    fn slot(&self, k: u64) -> usize {
+        (k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize & (self.keys.len() - 1)
+    }
+
+    fn get(&self, k: u64) -> Option<V> {
+        let mask = self.keys.len() - 1;
+        let mut i = self.slot(k);
+        while self.stamp[i] == self.generation {
+            if self.keys[i] == k {
+                return Some(self.vals[i]);
+            }
+            i = (i + 1) & mask;
+        }
+        None
+    }
+
+    fn insert(&mut self, k: u64, v: V) {
+        if 2 * (self.len + 1) > self.keys.len() {
+            self.grow(self.keys.len() * 2);
+        }
+        let mask = self.keys.len() - 1;
+        let mut i = self.slot(k);
+        while self.stamp[i] == self.generation {
+            if self.keys[i] == k {
+                self.vals[i] = v;
+                return;
+            }
+            i = (i + 1) & mask;
+        }
+        self.stamp[i] = self.generation;
+        self.keys[i] = k;
+        self.vals[i] = v;
+        self.len += 1;
+    }
+}
+
+// ---------------------------------------------------------------------
+// Dense passes. Each has a portable body (`#[inline(always)]`) and, on
+// x86-64, an AVX2+FMA copy chosen at run time.
+
+/// Whether the AVX2+FMA copies can run on this CPU.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
+macro_rules! dispatch {
+    ($name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2() {
+                // SAFETY: the CPU supports AVX2 and FMA (checked just above),
+                // which is all `$avx` requires.
+                unsafe { $avx($($arg),*) };
+                return;
+            }
+            $body($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $avx($($arg: $ty),*) {
+            $body($($arg),*)
+        }
+    };
+}
+
+dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize));
+dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize));
+
+/// The `k` smallest finite values of `row` with their positions, ascending
+/// (ties by position), appended to `out`.
+#[inline(always)]
+fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>) {
+    let start = out.len();
+    let mut thresh = f32::INFINITY;
+    for (ci, chunk) in row.chunks(64).enumerate() {
+        let mut acc = [f32::INFINITY; 8];
+        let mut it = chunk.chunks_exact(8);
+        for c in &mut it {
+            for j in 0..8 {
+                acc[j] = acc[j].min(c[j]);
+            }
+        }
+        let mut mn = acc
+            .iter()
+            .fold(f32::INFINITY, |a, &x| if x < a { x } else { a });
+        for &x in it.remainder() {
+            if x < mn {
+                mn = x;
+            }
+        }
+        if mn >= thresh {
+            continue;
+        }
+        for (j, &x) in chunk.iter().enumerate() {
+            if x < thresh {
+                let at = start + out[start..].partition_point(|&(y, _)| y <= x);
+                out.insert(at, (x, (ci * 64 + j) as u32));
+                if out.len() - start > k {
+                    out.pop();
+                }
+                if out.len() - start == k {
+                    thresh = out[out.len() - 1].0;
+                }
+            }
+        }
+    }
+}
+
+/// Forward Viterbi over the lower bounds (walks, hard turns respected):
+/// back-pointers and each step's `k` best end positions.
+#[inline(always)]
+fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize) {
+    let lay = &plan.sg.layout;
+    let BoundedWs {
+        lb,
+        bp,
+        fa,
+        fb,
+        qs,
+        cands,
+        cand_start,
+        ca,
+        cb,
+        walks_n,
+        ..
+    } = b;
+    cands.clear();
+    cand_start.clear();
+    cand_start.push(0);
+    fa.copy_from_slice(&lb[..n]);
+    smallest(fa, k, cands);
+    cand_start.push(cands.len());
+    walks_n.clear();
+    walks_n.push(n as f64);
+    ca.clear();
+    ca.resize(n, 1.0);
+    cb.resize(n, 0.0);
+    for i in 1..len {
+        let qk = qs[i - 1] as usize;
+        // Walk counts (an upper bound of the full search's candidate count).
+        {
+            let allow = &plan.chain_allow[qk];
+            cb[0] = 0.0;
+            for ((o, &c), &al) in cb[1..n].iter_mut().zip(&ca[..n - 1]).zip(&allow[..n - 1]) {
+                *o = if al != 0 { c } else { 0.0 };
+            }
+            for (e, &al) in lay.exc.iter().zip(&plan.exc_allow[qk]) {
+                if al {
+                    cb[e.to as usize] += ca[e.from as usize];
+                }
+            }
+            let mut acc = [0.0f64; 8];
+            let mut it = cb.chunks_exact(8);
+            for c in &mut it {
+                for j in 0..8 {
+                    acc[j] += c[j];
+                }
+            }
+            walks_n.push(acc.iter().sum::<f64>() + it.remainder().iter().sum::<f64>());
+            std::mem::swap(ca, cb);
+        }
+        let pen = &plan.chain_pen32[qk][..n];
+        let li = &lb[i * n..(i + 1) * n];
+        let bpi = &mut bp[i * n..(i + 1) * n];
+        fb[0] = f32::INFINITY;
+        for (((o, &f), &pe), &l) in fb[1..n]
+            .iter_mut()
+            .zip(&fa[..n - 1])
+            .zip(&pen[..n - 1])
+            .zip(&li[1..])
+        {
+            *o = (f + pe) + l;
+        }
+        fb[0] += li[0];
+        bpi.fill(0);
+        let epen = &plan.exc_in_pen32[qk];
+        for (&(e, code), &pe) in lay.exc_in.iter().zip(epen) {
+            let t = e.to as usize;
+            let val = (fa[e.from as usize] + pe) + li[t];
+            if val < fb[t] {
+                fb[t] = val;
+                bpi[t] = code;
+            }
+        }
+        smallest(fb, k, cands);
+        cand_start.push(cands.len());
+        std::mem::swap(fa, fb);
+    }
+}
+
+/// The backward max-plus pass (`g`, rounded up to `f32`) and the reach rows.
+/// Costs are non-negative, so every `g ≥ U ≥ 0` and rounding up is a
+/// relative nudge.
+#[inline(always)]
+fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+    const UP: f32 = 1.0 + 1.0 / 4_194_304.0;
+    let lay = &plan.sg.layout;
+    let BoundedWs {
+        lb,
+        g,
+        reach,
+        ga,
+        gb,
+        qs,
+        u,
+        ..
+    } = b;
+    // No pruning at or before the last step whose U is unknown.
+    let inf_until = u.iter().rposition(|x| !x.is_finite());
+    let last = len - 1;
+    reach[last * n..].fill(last as u16);
+    let finite_last = inf_until.is_none_or(|k| k < last);
+    if finite_last {
+        ga.fill(u[last]);
+        let up = (u[last] as f32) * UP + 1e-30;
+        g[last * n..].fill(up);
+    } else {
+        g[last * n..].fill(f32::INFINITY);
+    }
+    for i in (0..last).rev() {
+        let qk = qs[i] as usize;
+        let here = i as u16;
+        {
+            let (lo, hi) = reach.split_at_mut((i + 1) * n);
+            let (ri, rn) = (&mut lo[i * n..], &hi[..n]);
+            let allow = &plan.chain_allow[qk];
+            for ((o, &nx), &al) in ri[..n - 1].iter_mut().zip(&rn[1..]).zip(&allow[..n - 1]) {
+                *o = if al != 0 { nx } else { here };
+            }
+            ri[n - 1] = here;
+            for (e, &al) in lay.exc.iter().zip(&plan.exc_allow[qk]) {
+                let nx = rn[e.to as usize];
+                let f = e.from as usize;
+                if al && nx > ri[f] {
+                    ri[f] = nx;
+                }
+            }
+        }
+        if inf_until.is_some_and(|k| i <= k) {
+            g[i * n..(i + 1) * n].fill(f32::INFINITY);
+            continue;
+        }
+        let ui = u[i];
+        let l1 = &lb[(i + 1) * n..(i + 2) * n];
+        let pen = &plan.chain_pen[qk];
+        let gi = &mut g[i * n..(i + 1) * n];
+        for ((((o, out), &gx), &l), &pe) in gb[..n - 1]
+            .iter_mut()
+            .zip(gi[..n - 1].iter_mut())
+            .zip(&ga[1..])
+            .zip(&l1[1..])
+            .zip(&pen[..n - 1])
+        {
+            let v = (gx - f64::from(l)) - pe;
+            let v = if v > ui { v } else { ui };
+            *o = v;
+            *out = (v as f32) * UP + 1e-30;
+        }
+        gb[n - 1] = ui;
+        gi[n - 1] = (ui as f32) * UP + 1e-30;
+        let epen = &plan.exc_pen[qk];
+        for (e, &pe) in lay.exc.iter().zip(epen) {
+            let t = e.to as usize;
+            let v = (ga[t] - f64::from(l1[t])) - pe;
+            let f = e.from as usize;
+            if v > gb[f] {
+                gb[f] = v;
+                gi[f] = (v as f32) * UP + 1e-30;
+            }
+        }
+        std::mem::swap(ga, gb);
+    }
+}
