@@ -19,6 +19,7 @@ use tiny_skia::{
 };
 
 use super::clip::{Px, Window};
+use super::encode::{encode_rgb, pixmap_rgb};
 use super::scene::{RoadKind, Scene, ScenePolygon, Visible};
 use super::style::{Colour, Style};
 use crate::projection::Xy;
@@ -96,6 +97,8 @@ pub struct Scratch {
     visible: Visible,
     ring: Vec<Px>,
     clipped: Vec<Px>,
+    pixmap: Option<Pixmap>,
+    rgb: Vec<u8>,
 }
 
 fn paint(c: Colour) -> Paint<'static> {
@@ -132,6 +135,20 @@ impl<'a> Renderer<'a> {
         let mut pm = Pixmap::new(view.size_px, view.size_px).expect("tile size is positive");
         self.render_into(view, scratch, &mut pm);
         pm
+    }
+
+    /// Draws the tile `view` and encodes it as an RGB PNG into `out`
+    /// ([`super::encode::encode_rgb`]), reusing `scratch`'s pixmap and
+    /// buffers: what the tiles stage and the benchmark call per tile.
+    pub fn render_png(&self, view: &TileView, scratch: &mut Scratch, out: &mut Vec<u8>) {
+        let mut pm = match scratch.pixmap.take() {
+            Some(pm) if pm.width() == view.size_px && pm.height() == view.size_px => pm,
+            _ => Pixmap::new(view.size_px, view.size_px).expect("tile size is positive"),
+        };
+        self.render_into(view, scratch, &mut pm);
+        pixmap_rgb(&pm, &mut scratch.rgb);
+        encode_rgb(&scratch.rgb, pm.width(), pm.height(), out);
+        scratch.pixmap = Some(pm);
     }
 
     /// Draws the tile `view` into `pm` (which must be `size_px` square).

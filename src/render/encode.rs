@@ -8,25 +8,33 @@ use tiny_skia::Pixmap;
 /// The RGB pixels of an opaque pixmap (its alpha is dropped; with an opaque
 /// background premultiplied and straight colour are the same).
 pub fn to_rgb(pm: &Pixmap) -> RgbImage {
-    let mut rgb = Vec::with_capacity((pm.width() * pm.height() * 3) as usize);
-    for px in pm.data().chunks_exact(4) {
-        rgb.extend_from_slice(&px[..3]);
-    }
+    let mut rgb = Vec::new();
+    pixmap_rgb(pm, &mut rgb);
     RgbImage::from_raw(pm.width(), pm.height(), rgb).expect("buffer matches size")
+}
+
+/// The RGB bytes of an opaque pixmap into `out` (row by row, no padding).
+pub fn pixmap_rgb(pm: &Pixmap, out: &mut Vec<u8>) {
+    let n = (pm.width() * pm.height()) as usize;
+    out.resize(n * 3, 0);
+    for (d, s) in out.chunks_exact_mut(3).zip(pm.data().chunks_exact(4)) {
+        d.copy_from_slice(&s[..3]);
+    }
 }
 
 /// Encodes an RGB image as PNG with fast compression. Deterministic: the
 /// same pixels give the same bytes.
 pub fn encode_png(img: &RgbImage, out: &mut Vec<u8>) {
+    encode_rgb(img.as_raw(), img.width(), img.height(), out);
+}
+
+/// Encodes `width` × `height` RGB bytes as PNG into `out`: fdeflate's fast
+/// deflate (image's `CompressionType::Fast`) on rows filtered with `Up`.
+pub fn encode_rgb(rgb: &[u8], width: u32, height: u32, out: &mut Vec<u8>) {
     out.clear();
     let enc = PngEncoder::new_with_quality(&mut *out, CompressionType::Fast, FilterType::Up);
-    enc.write_image(
-        img.as_raw(),
-        img.width(),
-        img.height(),
-        image::ExtendedColorType::Rgb8,
-    )
-    .expect("encoding to memory cannot fail");
+    enc.write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+        .expect("encoding to memory cannot fail");
 }
 
 /// Encodes a rendered tile as PNG bytes.

@@ -18,7 +18,6 @@ use rayon::prelude::*;
 
 use super::config::TileConfig;
 use super::draw::{Renderer, Scratch, TileView};
-use super::encode::{encode_png, to_rgb};
 use crate::projection::Xy;
 
 /// The Arrow schema of a tiles shard.
@@ -72,9 +71,8 @@ pub fn tiles_batch(
                         metres_across: m,
                         size_px: cfg.size_px,
                     };
-                    let pm = renderer.render(&view, scratch);
                     let mut png = Vec::new();
-                    encode_png(&to_rgb(&pm), &mut png);
+                    renderer.render_png(&view, scratch, &mut png);
                     (site.id, si, png)
                 })
                 .collect();
