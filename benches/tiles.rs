@@ -11,7 +11,8 @@
 //! `render.py` on the same points right after timing yah (`BENCH_MAPNIK=0`
 //! skips that), so both are measured under the same load. A summary table
 //! follows (median of 3 passes over the 1,000 tiles), then criterion's own
-//! measurements.
+//! measurements. `BENCH_PROFILE=N` only draws and encodes the first N tiles
+//! once (all with `BENCH_PROFILE=all`), for perf or callgrind.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -228,7 +229,11 @@ fn run_mapnik() -> Option<String> {
 /// `key=value` of render.py's line.
 fn field(line: &str, key: &str) -> Option<f64> {
     line.split_whitespace()
-        .find_map(|w| w.trim_start_matches('(').strip_prefix(key)?.strip_prefix('='))
+        .find_map(|w| {
+            w.trim_start_matches('(')
+                .strip_prefix(key)?
+                .strip_prefix('=')
+        })
         .and_then(|v| v.parse().ok())
 }
 
@@ -243,9 +248,10 @@ fn summary(r: &Renderer, views: &[TileView]) {
             .build()
             .expect("pool");
         pass(r, views, &pool); // warm-up
-        rate[i] = views.len() as f64 / median3(|| {
-            pass(r, views, &pool);
-        });
+        rate[i] = views.len() as f64
+            / median3(|| {
+                pass(r, views, &pool);
+            });
     }
     // One core by CPU time (what a busy machine's wall clock overstates):
     // the same work on this thread, timed by the thread's CPU clock.
@@ -293,7 +299,10 @@ fn summary(r: &Renderer, views: &[TileView]) {
         render_s / n * 1e3,
         encode_s / n * 1e3
     );
-    match mapnik.as_deref().and_then(|l| Some((l, field(l, "tiles_per_s")?))) {
+    match mapnik
+        .as_deref()
+        .and_then(|l| Some((l, field(l, "tiles_per_s")?)))
+    {
         Some((line, m)) => {
             let cpu = field(line, "cpu_s").map(|c| n / c);
             println!(
@@ -347,6 +356,23 @@ fn bench(c: &mut Criterion) {
             own_points(&extract)
         }
     };
+    if let Ok(n) = std::env::var("BENCH_PROFILE") {
+        // For profilers: render and encode each tile (or the first n) once,
+        // nothing else.
+        let n = n.parse().unwrap_or(N).clamp(1, N);
+        let mut s = Scratch::default();
+        let mut out = Vec::new();
+        let t = Instant::now();
+        let bytes: usize = views[..n]
+            .iter()
+            .map(|v| {
+                r.render_png(v, &mut s, &mut out);
+                out.len()
+            })
+            .sum();
+        println!("profile pass: {bytes} PNG bytes in {:?}", t.elapsed());
+        return;
+    }
     compare_with_mapnik(&r, &views);
     summary(&r, &views);
 

@@ -114,8 +114,16 @@ fn building_at_known_offset_lands_on_expected_pixels_for_four_headings() {
     for (h, (ex, ey)) in cases {
         let img = render(&e, &st, &view([0.0, 0.0], h, S1));
         let (x, y, n) = centroid(&img, [0x80, 0x80, 0x80]);
-        // 10 m × 10 m at 1.675 px/m is ~280 px.
-        assert!((250.0..310.0).contains(&n), "heading {h}: {n} px");
+        // 10 m × 10 m at 1.675 px/m is 280.4 px: the fully covered pixels
+        // are a 15 or 16 px square, and the coverage of all of them (grey
+        // 0x80 on black, anti-aliased edges darker) adds up to the area.
+        assert!((220.0..=256.0).contains(&n), "heading {h}: {n} px");
+        let area: f64 = img.pixels().map(|p| p[0] as f64 / 128.0).sum();
+        let exact = (10.0 * k) * (10.0 * k);
+        assert!(
+            (area - exact).abs() < 0.01 * exact,
+            "heading {h}: area {area:.1} px, expected {exact:.1}"
+        );
         assert!(
             (x - ex).abs() <= 1.0 && (y - ey).abs() <= 1.0,
             "heading {h}: centre at ({x:.2}, {y:.2}), expected ({ex:.2}, {ey:.2})"

@@ -23,48 +23,61 @@ impl Window {
         Some((at(t0), at(t1)))
     }
 
-    /// Clips a closed ring to the window (Sutherland–Hodgman). Clipping each
-    /// ring of a polygon on its own and filling even-odd gives the clipped
-    /// polygon, holes included, because the window is convex.
-    pub fn ring(&self, ring: &[Px], out: &mut Vec<Px>) {
-        out.clear();
-        out.extend_from_slice(ring);
-        let mut tmp = Vec::with_capacity(ring.len() + 4);
-        for edge in 0..4 {
-            let (axis, bound, keep_below) = match edge {
-                0 => (0, self.lo, false),
-                1 => (0, self.hi, true),
-                2 => (1, self.lo, false),
-                _ => (1, self.hi, true),
-            };
-            let inside = |p: &Px| {
-                if keep_below {
-                    p[axis] <= bound
-                } else {
-                    p[axis] >= bound
-                }
-            };
-            tmp.clear();
-            let n = out.len();
-            for i in 0..n {
-                let cur = out[i];
-                let prev = out[(i + n - 1) % n];
-                let (ci, pi) = (inside(&cur), inside(&prev));
-                if ci != pi {
-                    let t = (bound - prev[axis]) / (cur[axis] - prev[axis]);
-                    tmp.push([
-                        prev[0] + t * (cur[0] - prev[0]),
-                        prev[1] + t * (cur[1] - prev[1]),
-                    ]);
-                }
-                if ci {
-                    tmp.push(cur);
-                }
+    /// Clips a closed ring to the window (Sutherland–Hodgman) into `out`
+    /// (`tmp` is scratch). Clipping each ring of a polygon on its own and
+    /// filling even-odd gives the clipped polygon, holes included, because
+    /// the window is convex.
+    pub fn ring(&self, ring: &[Px], out: &mut Vec<Px>, tmp: &mut Vec<Px>) {
+        ring_in_rect(ring, [self.lo, self.lo, self.hi, self.hi], out, tmp);
+    }
+}
+
+/// Clips a closed ring to the box `[min_x, min_y, max_x, max_y]`
+/// (Sutherland–Hodgman) into `out`; `tmp` is scratch.
+pub fn ring_in_rect(ring: &[Px], rect: [f64; 4], out: &mut Vec<Px>, tmp: &mut Vec<Px>) {
+    out.clear();
+    // Most rings lie wholly inside: nothing to cut.
+    let inside = ring
+        .iter()
+        .all(|p| p[0] >= rect[0] && p[0] <= rect[2] && p[1] >= rect[1] && p[1] <= rect[3]);
+    out.extend_from_slice(ring);
+    if inside {
+        return;
+    }
+    for edge in 0..4 {
+        let (axis, bound, keep_below) = match edge {
+            0 => (0, rect[0], false),
+            1 => (0, rect[2], true),
+            2 => (1, rect[1], false),
+            _ => (1, rect[3], true),
+        };
+        let inside = |p: &Px| {
+            if keep_below {
+                p[axis] <= bound
+            } else {
+                p[axis] >= bound
             }
-            std::mem::swap(out, &mut tmp);
-            if out.is_empty() {
-                return;
+        };
+        tmp.clear();
+        let n = out.len();
+        for i in 0..n {
+            let cur = out[i];
+            let prev = out[(i + n - 1) % n];
+            let (ci, pi) = (inside(&cur), inside(&prev));
+            if ci != pi {
+                let t = (bound - prev[axis]) / (cur[axis] - prev[axis]);
+                tmp.push([
+                    prev[0] + t * (cur[0] - prev[0]),
+                    prev[1] + t * (cur[1] - prev[1]),
+                ]);
             }
+            if ci {
+                tmp.push(cur);
+            }
+        }
+        std::mem::swap(out, tmp);
+        if out.is_empty() {
+            return;
         }
     }
 }
@@ -90,10 +103,11 @@ mod tests {
 
     #[test]
     fn ring_larger_than_window_becomes_the_window() {
-        let mut out = Vec::new();
+        let (mut out, mut tmp) = (Vec::new(), Vec::new());
         W.ring(
             &[[-5.0, -5.0], [15.0, -5.0], [15.0, 15.0], [-5.0, 15.0]],
             &mut out,
+            &mut tmp,
         );
         let area: f64 = (0..out.len())
             .map(|i| {
@@ -103,7 +117,11 @@ mod tests {
             .sum::<f64>()
             / 2.0;
         assert!((area.abs() - 100.0).abs() < 1e-9, "{out:?}");
-        W.ring(&[[20.0, 20.0], [30.0, 20.0], [30.0, 30.0]], &mut out);
+        W.ring(
+            &[[20.0, 20.0], [30.0, 20.0], [30.0, 30.0]],
+            &mut out,
+            &mut tmp,
+        );
         assert!(out.is_empty());
     }
 }

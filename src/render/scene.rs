@@ -33,8 +33,40 @@ pub struct SceneRoad {
     pub layer: u16,
     /// Tunnel, ground or bridge.
     pub kind: RoadKind,
+    /// Distance along the way at `points[0]`, metres (a long way is
+    /// stored as several consecutive pieces, each indexed on its own; dash
+    /// patterns run on across them).
+    pub start_m: f64,
     /// Points in the local frame.
     pub points: Vec<Xy>,
+}
+
+/// The most segments in one indexed piece of a road: a tile then projects
+/// and clips only the pieces near it, not the whole of a long avenue.
+const ROAD_PIECE_SEGMENTS: usize = 16;
+
+/// The most length of one indexed piece of a road, metres.
+const ROAD_PIECE_M: f64 = 60.0;
+
+/// Cuts `points` into consecutive pieces (sharing their end points) of at
+/// most [`ROAD_PIECE_SEGMENTS`] segments and about [`ROAD_PIECE_M`] metres,
+/// each with its distance from the start.
+fn pieces(points: &[Xy]) -> Vec<(f64, Vec<Xy>)> {
+    let mut out = Vec::new();
+    let (mut start, mut start_m, mut len) = (0, 0.0, 0.0);
+    for i in 1..points.len() {
+        let (a, b) = (points[i - 1], points[i]);
+        len += ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        if i - start >= ROAD_PIECE_SEGMENTS
+            || len - start_m >= ROAD_PIECE_M
+            || i == points.len() - 1
+        {
+            out.push((start_m, points[start..=i].to_vec()));
+            start = i;
+            start_m = len;
+        }
+    }
+    out
 }
 
 /// A polygon (with holes) ready to fill.
@@ -59,9 +91,9 @@ pub struct SceneRailway {
 pub struct Scene {
     /// Area polygons: by style layer, then largest first (small areas on top).
     pub areas: Vec<ScenePolygon>,
-    /// Railways.
+    /// Railway pieces.
     pub railways: Vec<SceneRailway>,
-    /// Roads, sorted by (level, kind, layer).
+    /// Road pieces, sorted by (level, kind, layer), then along each way.
     pub roads: Vec<SceneRoad>,
     /// Building footprints.
     pub buildings: Vec<ScenePolygon>,
@@ -135,7 +167,7 @@ impl Scene {
         });
         let areas: Vec<ScenePolygon> = areas.into_iter().map(|a| a.3).collect();
 
-        let mut roads: Vec<(usize, SceneRoad)> = extract
+        let mut roads: Vec<(usize, usize, SceneRoad)> = extract
             .roads
             .iter()
             .enumerate()
@@ -154,29 +186,43 @@ impl Scene {
                     (l, _) => l,
                 };
                 let points: Vec<Xy> = r.line.coords().map(|c| [c.x, c.y]).collect();
-                (points.len() >= 2).then_some((
-                    i,
-                    SceneRoad {
-                        level,
-                        layer,
-                        kind,
-                        points,
-                    },
-                ))
+                (points.len() >= 2).then_some((i, layer, kind, level, points))
+            })
+            .flat_map(|(i, layer, kind, level, points)| {
+                pieces(&points)
+                    .into_iter()
+                    .enumerate()
+                    .map(move |(j, (start_m, points))| {
+                        (
+                            i,
+                            j,
+                            SceneRoad {
+                                level,
+                                layer,
+                                kind,
+                                start_m,
+                                points,
+                            },
+                        )
+                    })
             })
             .collect();
-        roads.sort_by_key(|(i, r)| (r.level, r.kind, r.layer, *i));
-        let roads: Vec<SceneRoad> = roads.into_iter().map(|r| r.1).collect();
+        roads.sort_by_key(|(i, j, r)| (r.level, r.kind, r.layer, *i, *j));
+        let roads: Vec<SceneRoad> = roads.into_iter().map(|r| r.2).collect();
 
         let railways: Vec<SceneRailway> = if style.railway.is_some() {
             extract
                 .railways
                 .iter()
-                .map(|r| SceneRailway {
-                    tunnel: r.tunnel,
-                    points: r.line.coords().map(|c| [c.x, c.y]).collect(),
+                .flat_map(|r| {
+                    let points: Vec<Xy> = r.line.coords().map(|c| [c.x, c.y]).collect();
+                    pieces(&points)
+                        .into_iter()
+                        .map(move |(_, points)| SceneRailway {
+                            tunnel: r.tunnel,
+                            points,
+                        })
                 })
-                .filter(|r| r.points.len() >= 2)
                 .collect()
         } else {
             Vec::new()
