@@ -7,7 +7,9 @@
 # random points on drivable roads, heading along the road, alternating S1/S2)
 # and tiles/tile_NNNNN.png (every Mapnik tile; saving is not timed), and
 # prints render.py's timing line. `cargo bench --bench tiles` then renders
-# the same points with yah and compares its tiles with these.
+# the same points with yah, compares its tiles with these (mean per-channel
+# difference, S1 and S2), and runs render.py again right after timing yah,
+# so that both rates in its table come from one run under one load.
 # Needs Debian's mapnik-utils python3-mapnik gdal-bin (apt-get install -y ...).
 set -euo pipefail
 SHARED=${YAH_SHARED:-../shared}

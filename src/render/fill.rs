@@ -188,19 +188,38 @@ impl Filler {
             let row = &mut self.acc[y * stride..(y + 1) * stride];
             if x0 < xe {
                 let px = &mut data[(y * size + x0) * 4..(y * size + xe) * 4];
-                let mut sum = 0i32;
-                for (p, a) in px.chunks_exact_mut(4).zip(&mut row[x0..xe]) {
-                    sum += *a;
-                    *a = 0;
-                    let cov = even_odd(sum);
-                    if cov < NONE {
+                let acc = &mut row[x0..xe];
+                let (mut sum, mut x) = (0i32, 0);
+                while x < acc.len() {
+                    // A run without deposits keeps the coverage: inside a
+                    // big polygon, or outside it between two of its parts.
+                    let start = x;
+                    while x < acc.len() && acc[x] == 0 {
+                        x += 1;
+                    }
+                    if x > start {
+                        let cov = even_odd(sum);
+                        if cov >= NONE {
+                            let run = &mut px[start * 4..x * 4];
+                            if cov > ONE as u32 - NONE {
+                                run.chunks_exact_mut(4).for_each(|p| src.full(p));
+                            } else {
+                                let w = src.weight(cov as f32 * (1.0 / ONE as f32));
+                                run.chunks_exact_mut(4).for_each(|p| src.over(p, w));
+                            }
+                        }
                         continue;
                     }
+                    sum += acc[x];
+                    acc[x] = 0;
+                    let cov = even_odd(sum);
+                    let p = &mut px[x * 4..x * 4 + 4];
                     if cov > ONE as u32 - NONE {
                         src.full(p);
-                    } else {
+                    } else if cov >= NONE {
                         src.over(p, src.weight(cov as f32 * (1.0 / ONE as f32)));
                     }
+                    x += 1;
                 }
             }
             if xe.max(x0) < x1 {

@@ -104,58 +104,121 @@ impl Default for Field {
     }
 }
 
-/// The x range of row centre `yc` within `reach` of segment `a → b`
-/// (the capsule's chord), or `None` when the row misses it. Without
-/// `cap_b`, the half disc beyond `b` is left out (the next segment of a
-/// line, which starts there, covers it).
-#[inline]
-fn chord(a: [f32; 2], b: [f32; 2], reach: f32, yc: f32, cap_b: bool) -> Option<(f32, f32)> {
-    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    for p in [a, b].iter().take(1 + cap_b as usize) {
-        let dy = yc - p[1];
-        let h = reach * reach - dy * dy;
-        if h >= 0.0 {
-            let s = h.sqrt();
-            lo = lo.min(p[0] - s);
-            hi = hi.max(p[0] + s);
-        }
-    }
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = dx * dx + dy * dy;
-    if len2 > 0.0 {
-        let ey = yc - a[1];
+/// A segment's capsule of radius `reach`, set up to give its chord along
+/// any row quickly: the band part is linear in the row, so only multiplies
+/// are left per row (no divisions, no library calls).
+struct Capsule {
+    a: [f32; 2],
+    b: [f32; 2],
+    r2: f32,
+    cap_b: bool,
+    /// Band: `x − a.x ∈ [k1·ey + lo1, k1·ey + hi1] ∩ [k2·ey − c2, k2·ey + c2]`
+    /// with `ey = yc − a.y`; `None` when that constraint is a test on `ey`
+    /// alone (the segment is vertical / horizontal), or the segment is a
+    /// point.
+    band1: Option<(f32, f32, f32)>,
+    band2: Option<(f32, f32)>,
+    /// For an axis-parallel segment, the `ey` range of the band.
+    ey_range: (f32, f32),
+    point: bool,
+}
+
+impl Capsule {
+    /// Without `cap_b`, the half disc beyond `b` is left out (the next
+    /// segment of a line, which starts there, covers it).
+    #[inline]
+    fn new(a: [f32; 2], b: [f32; 2], reach: f32, cap_b: bool) -> Capsule {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let rl = reach * len2.sqrt();
         // 0 ≤ (p − a)·d ≤ |d|² (the projection falls on the segment) and
         // |(p − a) × d| ≤ reach·|d| (close to its line), as x − a.x ranges.
-        let (mut l, mut h) = (f32::NEG_INFINITY, f32::INFINITY);
-        if dx != 0.0 {
-            let (u, v) = ((-ey * dy) / dx, (len2 - ey * dy) / dx);
-            l = l.max(u.min(v));
-            h = h.min(u.max(v));
-        } else if !(0.0..=len2).contains(&(ey * dy)) {
-            h = f32::NEG_INFINITY;
+        let band1 = (dx != 0.0).then(|| {
+            let (u, v) = (0.0f32, len2 / dx);
+            (-dy / dx, u.min(v), u.max(v))
+        });
+        let band2 = (dy != 0.0).then(|| (dx / dy, rl / dy.abs()));
+        let mut ey_range = (f32::NEG_INFINITY, f32::INFINITY);
+        if dx == 0.0 && dy != 0.0 {
+            // Vertical: the projection test is on ey·dy alone.
+            let (u, v) = (0.0f32, len2 / dy);
+            ey_range = (u.min(v), u.max(v));
+        } else if dy == 0.0 && dx != 0.0 {
+            // Horizontal: the distance test is on |ey| alone.
+            ey_range = (-reach, reach);
         }
-        let rl = reach * len2.sqrt();
-        if dy != 0.0 {
-            let (u, v) = ((ey * dx - rl) / dy, (ey * dx + rl) / dy);
-            l = l.max(u.min(v));
-            h = h.min(u.max(v));
-        } else if (ey * dx).abs() > rl {
-            h = f32::NEG_INFINITY;
-        }
-        if l <= h {
-            lo = lo.min(a[0] + l);
-            hi = hi.max(a[0] + h);
+        Capsule {
+            a,
+            b,
+            r2: reach * reach,
+            cap_b,
+            band1,
+            band2,
+            ey_range,
+            point: len2 <= 0.0,
         }
     }
-    (lo <= hi).then_some((lo, hi))
+
+    /// The x range of row centre `yc` within reach, or `None`.
+    #[inline]
+    fn chord(&self, yc: f32) -> Option<(f32, f32)> {
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        let mut disc = |p: [f32; 2]| {
+            let dy = yc - p[1];
+            let h = self.r2 - dy * dy;
+            if h >= 0.0 {
+                let s = h.sqrt();
+                lo = lo.min(p[0] - s);
+                hi = hi.max(p[0] + s);
+            }
+        };
+        disc(self.a);
+        if self.cap_b {
+            disc(self.b);
+        }
+        if !self.point {
+            let ey = yc - self.a[1];
+            if ey >= self.ey_range.0 && ey <= self.ey_range.1 {
+                let (mut l, mut h) = (f32::NEG_INFINITY, f32::INFINITY);
+                if let Some((k, l1, h1)) = self.band1 {
+                    l = l.max(k * ey + l1);
+                    h = h.min(k * ey + h1);
+                }
+                if let Some((k, c)) = self.band2 {
+                    l = l.max(k * ey - c);
+                    h = h.min(k * ey + c);
+                }
+                if l <= h {
+                    lo = lo.min(self.a[0] + l);
+                    hi = hi.max(self.a[0] + h);
+                }
+            }
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// ⌈x⌉ without a library call (x86-64's baseline has no SSE4.1 `roundss`),
+/// for |x| < 2³¹.
+#[inline]
+fn ceil_i(x: f32) -> i32 {
+    let i = x as i32;
+    i + ((i as f32) < x) as i32
+}
+
+/// ⌊x⌋, likewise.
+#[inline]
+fn floor_i(x: f32) -> i32 {
+    let i = x as i32;
+    i - ((i as f32) > x) as i32
 }
 
 /// The pixels `[x0, x1)` whose centres lie in `[lo, hi]`, within `0..size`.
 #[inline]
 fn pixel_range(lo: f32, hi: f32, size: usize) -> (usize, usize) {
-    let x0 = (lo - 0.5).ceil().max(0.0) as usize;
-    let x1 = ((hi - 0.5).floor() + 1.0).clamp(0.0, size as f32) as usize;
-    (x0.min(size), x1)
+    let x0 = ceil_i(lo - 0.5).clamp(0, size as i32) as usize;
+    let x1 = (floor_i(hi - 0.5) + 1).clamp(0, size as i32) as usize;
+    (x0, x1)
 }
 
 /// The rows whose centres lie within `reach` of `a → b`'s y extent.
@@ -202,9 +265,10 @@ impl Field {
         let len2 = dx * dx + dy * dy;
         let inv = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
         let (y0, y1) = row_range(a, b, reach, size);
+        let capsule = Capsule::new(a, b, reach, cap_b);
         for y in y0..y1 {
             let yc = y as f32 + 0.5;
-            let Some((lo, hi)) = chord(a, b, reach, yc, cap_b) else {
+            let Some((lo, hi)) = capsule.chord(yc) else {
                 continue;
             };
             let (x0, x1) = pixel_range(lo, hi, size);
@@ -301,8 +365,8 @@ impl Src {
     #[inline]
     pub(super) fn over(&self, p: &mut [u8], w: u16) {
         let keep = 256 - w;
-        for k in 0..4 {
-            p[k] = ((p[k] as u16 * keep + self.rgba[k] * w + 128) >> 8) as u8;
+        for (p, &c) in p.iter_mut().zip(&self.rgba) {
+            *p = ((*p as u16 * keep + c * w + 128) >> 8) as u8;
         }
     }
 
@@ -310,8 +374,8 @@ impl Src {
     #[inline]
     pub(super) fn full(&self, p: &mut [u8]) {
         if self.opaque() {
-            for k in 0..4 {
-                p[k] = self.rgba[k] as u8;
+            for (p, &c) in p.iter_mut().zip(&self.rgba) {
+                *p = c as u8;
             }
         } else {
             self.over(p, self.weight(1.0));
@@ -381,9 +445,10 @@ impl DashField {
         // line meet without a seam.
         let reach = dash.half + 0.5;
         let (y0, y1) = row_range(a, b, reach + 0.5, size);
+        let capsule = Capsule::new(a, b, reach + 0.5, true);
         for y in y0..y1 {
             let yc = y as f32 + 0.5;
-            let Some((lo, hi)) = chord(a, b, reach + 0.5, yc, true) else {
+            let Some((lo, hi)) = capsule.chord(yc) else {
                 continue;
             };
             let (x0, x1) = pixel_range(lo, hi, size);
@@ -477,6 +542,24 @@ mod tests {
                 } else if best > reach + 1e-3 {
                     assert!(got > reach, "({x},{y}): {got} vs {best}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn inner_joints_without_caps_give_the_same_field() {
+        // A bent line: with caps only at its ends, the field within reach
+        // is the same as with every segment capped.
+        let pts = [[2.0, 3.0], [14.0, 9.5], [16.0, 25.0], [29.5, 28.0]];
+        let reach = 4.2;
+        let (mut all, mut ends) = (Field::new(32), Field::new(32));
+        for (i, w) in pts.windows(2).enumerate() {
+            all.segment(w[0], w[1], reach, true);
+            ends.segment(w[0], w[1], reach, i + 2 == pts.len());
+        }
+        for (a, b) in all.d2.iter().zip(&ends.d2) {
+            if *a <= reach * reach {
+                assert!((a - b).abs() < 1e-3, "{a} vs {b}");
             }
         }
     }
