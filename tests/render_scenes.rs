@@ -234,6 +234,16 @@ fn reverse_direction_is_the_tile_turned_180_and_pixels_repeat() {
         let fwd = r.render(&view([3.0, 2.0], h, S1), &mut s);
         let again = r.render(&view([3.0, 2.0], h, S1), &mut s);
         assert_eq!(pixmap_png(&fwd), pixmap_png(&again), "identical inputs");
+        // Scratch buffers carry nothing from one tile to the next: after
+        // other tiles (another scale, another place), with fresh buffers,
+        // and through render_png, the pixels are the same.
+        r.render(&view([40.0, -10.0], h + 10.0, S2), &mut s);
+        let fresh = r.render(&view([3.0, 2.0], h, S1), &mut Scratch::default());
+        let reused = r.render(&view([3.0, 2.0], h, S1), &mut s);
+        assert_eq!(fresh.data(), reused.data(), "scratch history");
+        let mut png = Vec::new();
+        r.render_png(&view([3.0, 2.0], h, S1), &mut s, &mut png);
+        assert_eq!(png, pixmap_png(&fwd), "render_png");
         let back = to_rgb(&r.render(&view([3.0, 2.0], h + 180.0, S1), &mut s));
         let turned = rotate_180(&to_rgb(&fwd));
         let diff: u64 = back

@@ -17,7 +17,24 @@ pub fn to_rgb(pm: &Pixmap) -> RgbImage {
 pub fn pixmap_rgb(pm: &Pixmap, out: &mut Vec<u8>) {
     let n = (pm.width() * pm.height()) as usize;
     out.resize(n * 3, 0);
-    for (d, s) in out.chunks_exact_mut(3).zip(pm.data().chunks_exact(4)) {
+    // Four pixels (16 bytes RGBA) at a time into 12 bytes RGB, as three
+    // little-endian words: R0G0B0R1 G1B1R2G2 B2R3G3B3.
+    let (src, dst) = (pm.data(), &mut out[..]);
+    let quads = n / 4;
+    for (d, s) in dst[..quads * 12]
+        .chunks_exact_mut(12)
+        .zip(src[..quads * 16].chunks_exact(16))
+    {
+        let w = |i: usize| u32::from_le_bytes([s[i], s[i + 1], s[i + 2], s[i + 3]]);
+        let (w0, w1, w2, w3) = (w(0), w(4), w(8), w(12));
+        d[0..4].copy_from_slice(&((w0 & 0x00ff_ffff) | (w1 << 24)).to_le_bytes());
+        d[4..8].copy_from_slice(&(((w1 >> 8) & 0xffff) | (w2 << 16)).to_le_bytes());
+        d[8..12].copy_from_slice(&(((w2 >> 16) & 0xff) | (w3 << 8)).to_le_bytes());
+    }
+    for (d, s) in dst[quads * 12..]
+        .chunks_exact_mut(3)
+        .zip(src[quads * 16..].chunks_exact(4))
+    {
         d.copy_from_slice(&s[..3]);
     }
 }
@@ -59,6 +76,18 @@ pub fn rotate_180(img: &RgbImage) -> RgbImage {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rgb_of_a_pixmap_drops_alpha_in_order() {
+        // 7 pixels: one run of four and a tail of three.
+        let mut pm = Pixmap::new(7, 1).unwrap();
+        for (i, p) in pm.data_mut().chunks_exact_mut(4).enumerate() {
+            p.copy_from_slice(&[i as u8 * 3, i as u8 * 3 + 1, i as u8 * 3 + 2, 255]);
+        }
+        let mut rgb = Vec::new();
+        pixmap_rgb(&pm, &mut rgb);
+        assert_eq!(rgb, (0..21).collect::<Vec<u8>>());
+    }
 
     #[test]
     fn png_round_trips_and_is_deterministic() {

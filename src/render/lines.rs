@@ -339,6 +339,8 @@ pub fn coverage(d: f32, half: f32) -> f32 {
 #[derive(Clone, Copy)]
 pub(super) struct Src {
     rgba: [u16; 4],
+    /// The bytes of a fully covered pixel of an opaque colour.
+    solid: [u8; 4],
     a256: f32,
 }
 
@@ -346,6 +348,7 @@ impl Src {
     pub(super) fn new(c: Colour) -> Src {
         Src {
             rgba: [c.r as u16, c.g as u16, c.b as u16, 255],
+            solid: [c.r, c.g, c.b, 255],
             a256: c.a as f32 * (256.0 / 255.0),
         }
     }
@@ -374,9 +377,7 @@ impl Src {
     #[inline]
     pub(super) fn full(&self, p: &mut [u8]) {
         if self.opaque() {
-            for (p, &c) in p.iter_mut().zip(&self.rgba) {
-                *p = c as u8;
-            }
+            p.copy_from_slice(&self.solid);
         } else {
             self.over(p, self.weight(1.0));
         }
