@@ -242,6 +242,9 @@ fn field(line: &str, key: &str) -> Option<f64> {
 fn summary(r: &Renderer, views: &[TileView]) {
     println!("load average before: {}", loadavg());
     let mut rate = [0.0; 2];
+    // By CPU time: tiles over the busiest worker's CPU seconds, i.e. the
+    // rate if each worker had a core to itself.
+    let mut cpu_rate_pool = [0.0; 2];
     for (i, threads) in [1, 2].into_iter().enumerate() {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -252,6 +255,16 @@ fn summary(r: &Renderer, views: &[TileView]) {
             / median3(|| {
                 pass(r, views, &pool);
             });
+        let mut t: Vec<f64> = (0..3)
+            .map(|_| {
+                let a = pool.broadcast(|_| thread_cpu_s());
+                pass(r, views, &pool);
+                let b = pool.broadcast(|_| thread_cpu_s());
+                a.iter().zip(&b).map(|(a, b)| b - a).fold(0.0, f64::max)
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        cpu_rate_pool[i] = views.len() as f64 / t[1];
     }
     // One core by CPU time (what a busy machine's wall clock overstates):
     // the same work on this thread, timed by the thread's CPU clock.
@@ -295,6 +308,10 @@ fn summary(r: &Renderer, views: &[TileView]) {
     );
     println!("| yah tiles/s, 2 cores | {:.0} |", rate[1]);
     println!(
+        "| yah tiles/s, 1 / 2 workers by the busiest worker's CPU time | {:.0} / {:.0} |",
+        cpu_rate_pool[0], cpu_rate_pool[1]
+    );
+    println!(
         "| yah ms per tile, render / encode (1 core) | {:.3} / {:.3} |",
         render_s / n * 1e3,
         encode_s / n * 1e3
@@ -319,8 +336,9 @@ fn summary(r: &Renderer, views: &[TileView]) {
         None => println!("| Mapnik | not run (see scripts/bench_mapnik.sh) |"),
     }
     println!(
-        "| projected time for {PAPER_TILES} tiles on 2 cores | {:.0} s |",
-        PAPER_TILES / rate[1]
+        "| projected time for {PAPER_TILES} tiles on 2 cores, wall (CPU) | {:.0} s ({:.0} s) |",
+        PAPER_TILES / rate[1],
+        PAPER_TILES / cpu_rate_pool[1]
     );
 }
 
@@ -380,7 +398,7 @@ fn bench(c: &mut Criterion) {
     // Each iteration is 1,000 tiles (seconds), so few samples suffice.
     g.sample_size(10);
     g.warm_up_time(std::time::Duration::from_secs(1));
-    g.measurement_time(std::time::Duration::from_secs(5));
+    g.measurement_time(std::time::Duration::from_secs(12));
     g.throughput(Throughput::Elements(N as u64));
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -423,5 +441,11 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+// No plots: criterion's plotters backend needs fonts that a bare machine
+// lacks (it panics with FontUnavailable when gnuplot is absent).
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bench
+}
 criterion_main!(benches);
