@@ -1,4 +1,6 @@
-//! Drawing one heading-up tile of a [`Scene`] with tiny-skia.
+//! Drawing one heading-up tile of a [`Scene`] into a tiny-skia pixmap, with
+//! yah's own rasterisers ([`super::fill`] for polygons, [`super::lines`] for
+//! roads, railways and outlines).
 //!
 //! The tile is a square of `metres_across` metres of the local metric frame
 //! (true scale, x east / y north), centred on the location and turned so the

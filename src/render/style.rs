@@ -110,7 +110,9 @@ pub struct RoadLayer {
     /// Total casing width, metres (wider than `width_m`).
     #[serde(default)]
     pub casing_width_m: f32,
-    /// Dash pattern of the fill, metres on / off; solid when absent.
+    /// Dash pattern of the fill, metres on / off; solid when absent. Dashes
+    /// are butt-capped (as in Mapnik's carto) and run along each way from
+    /// its first node.
     #[serde(default)]
     pub dash_m: Option<[f32; 2]>,
 }
