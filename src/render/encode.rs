@@ -25,11 +25,18 @@ pub fn pixmap_rgb(pm: &Pixmap, out: &mut Vec<u8>) {
         .chunks_exact_mut(12)
         .zip(src[..quads * 16].chunks_exact(16))
     {
+        let s: &[u8; 16] = s.try_into().expect("16 bytes");
+        let d: &mut [u8; 12] = d.try_into().expect("12 bytes");
         let w = |i: usize| u32::from_le_bytes([s[i], s[i + 1], s[i + 2], s[i + 3]]);
         let (w0, w1, w2, w3) = (w(0), w(4), w(8), w(12));
-        d[0..4].copy_from_slice(&((w0 & 0x00ff_ffff) | (w1 << 24)).to_le_bytes());
-        d[4..8].copy_from_slice(&(((w1 >> 8) & 0xffff) | (w2 << 16)).to_le_bytes());
-        d[8..12].copy_from_slice(&(((w2 >> 16) & 0xff) | (w3 << 8)).to_le_bytes());
+        let o = [
+            (w0 & 0x00ff_ffff) | (w1 << 24),
+            ((w1 >> 8) & 0xffff) | (w2 << 16),
+            ((w2 >> 16) & 0xff) | (w3 << 8),
+        ];
+        for (d, o) in d.chunks_exact_mut(4).zip(o) {
+            d.copy_from_slice(&o.to_le_bytes());
+        }
     }
     for (d, s) in dst[quads * 12..]
         .chunks_exact_mut(3)
