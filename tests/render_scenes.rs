@@ -114,8 +114,16 @@ fn building_at_known_offset_lands_on_expected_pixels_for_four_headings() {
     for (h, (ex, ey)) in cases {
         let img = render(&e, &st, &view([0.0, 0.0], h, S1));
         let (x, y, n) = centroid(&img, [0x80, 0x80, 0x80]);
-        // 10 m × 10 m at 1.675 px/m is ~280 px.
-        assert!((250.0..310.0).contains(&n), "heading {h}: {n} px");
+        // 10 m × 10 m at 1.675 px/m is 280.4 px: the fully covered pixels
+        // are a 15 or 16 px square, and the coverage of all of them (grey
+        // 0x80 on black, anti-aliased edges darker) adds up to the area.
+        assert!((220.0..=256.0).contains(&n), "heading {h}: {n} px");
+        let area: f64 = img.pixels().map(|p| p[0] as f64 / 128.0).sum();
+        let exact = (10.0 * k) * (10.0 * k);
+        assert!(
+            (area - exact).abs() < 0.01 * exact,
+            "heading {h}: area {area:.1} px, expected {exact:.1}"
+        );
         assert!(
             (x - ex).abs() <= 1.0 && (y - ey).abs() <= 1.0,
             "heading {h}: centre at ({x:.2}, {y:.2}), expected ({ex:.2}, {ey:.2})"
@@ -226,6 +234,16 @@ fn reverse_direction_is_the_tile_turned_180_and_pixels_repeat() {
         let fwd = r.render(&view([3.0, 2.0], h, S1), &mut s);
         let again = r.render(&view([3.0, 2.0], h, S1), &mut s);
         assert_eq!(pixmap_png(&fwd), pixmap_png(&again), "identical inputs");
+        // Scratch buffers carry nothing from one tile to the next: after
+        // other tiles (another scale, another place), with fresh buffers,
+        // and through render_png, the pixels are the same.
+        r.render(&view([40.0, -10.0], h + 10.0, S2), &mut s);
+        let fresh = r.render(&view([3.0, 2.0], h, S1), &mut Scratch::default());
+        let reused = r.render(&view([3.0, 2.0], h, S1), &mut s);
+        assert_eq!(fresh.data(), reused.data(), "scratch history");
+        let mut png = Vec::new();
+        r.render_png(&view([3.0, 2.0], h, S1), &mut s, &mut png);
+        assert_eq!(png, pixmap_png(&fwd), "render_png");
         let back = to_rgb(&r.render(&view([3.0, 2.0], h + 180.0, S1), &mut s));
         let turned = rotate_180(&to_rgb(&fwd));
         let diff: u64 = back
