@@ -202,7 +202,11 @@ pub struct BoundedPlan<'a> {
     /// Fallbacks for want of a sentinel, and for an upper bound found wrong.
     fail_sentinel: AtomicUsize,
     fail_bound: AtomicUsize,
+    /// Unique per plan (keys the workspace's cached rows).
+    id: u64,
 }
+
+static PLAN_IDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Penalty of edge `v → s` under the turn rule, for a step whose query bit
 /// is `qbit`: 0, the soft penalty, or `+∞` (hard, differing bit).
@@ -301,6 +305,7 @@ impl<'a> BoundedPlan<'a> {
             pruned: AtomicUsize::new(0),
             fail_sentinel: AtomicUsize::new(0),
             fail_bound: AtomicUsize::new(0),
+            id: PLAN_IDS.fetch_add(1, AtOrd::Relaxed),
         })
     }
 
@@ -354,9 +359,14 @@ impl<'a> BoundedPlan<'a> {
         b.qs.clear();
         b.qs.extend((0..len).map(|i| qstate(query.turns, i) as u8));
         let k2 = 2 * self.cfg.top + 2;
-        viterbi(self, b, n, len, k2);
+        // Without the hard constraint the walk counts and reach rows do not
+        // depend on the route: computed once per workspace and length.
+        let key = (self.id, len);
+        let dynamic = self.cfg.turns == TurnMode::Hard || b.static_rows != Some(key);
+        viterbi(self, b, n, len, k2, dynamic);
         self.upper_bounds(query, b, n, len);
-        backward(self, b, n, len);
+        backward(self, b, n, len, dynamic);
+        b.static_rows = (self.cfg.turns != TurnMode::Hard).then_some(key);
         self.forward(query, ws)
     }
 
@@ -663,8 +673,7 @@ impl<'a> BoundedPlan<'a> {
             // Sentinels: all but the worst go on (the worst may be the one
             // the quirk drops).
             if let Some(worst) = sent.iter().copied().max_by(|&a, &b| tree.cmp(a, b)) {
-                for k in 0..sent.len() {
-                    let c = sent[k];
+                for &c in sent.iter() {
                     if c == worst {
                         continue;
                     }
@@ -855,6 +864,8 @@ pub(crate) struct BoundedWs {
     walks_n: Vec<f64>,
     ca: Vec<f64>,
     cb: Vec<f64>,
+    /// (plan id, length) whose route-independent reach and walk rows are held.
+    static_rows: Option<(u64, usize)>,
     u: Vec<f64>,
     costs: StampMap<f64>,
     /// Viterbi walks materialised in `ub_tree` (node or [`NONE`]).
@@ -1006,8 +1017,8 @@ macro_rules! dispatch {
     };
 }
 
-dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize));
-dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize));
+dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize, dynamic: bool));
+dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, dynamic: bool));
 
 /// The `k` smallest finite values of `row` with their positions, ascending
 /// (ties by position), appended to `out`.
@@ -1052,7 +1063,14 @@ fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>) {
 /// Forward Viterbi over the lower bounds (walks, hard turns respected):
 /// back-pointers and each step's `k` best end positions.
 #[inline(always)]
-fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize) {
+fn viterbi_body(
+    plan: &BoundedPlan<'_>,
+    b: &mut BoundedWs,
+    n: usize,
+    len: usize,
+    k: usize,
+    dynamic: bool,
+) {
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
@@ -1073,15 +1091,17 @@ fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize,
     fa.copy_from_slice(&lb[..n]);
     smallest(fa, k, cands);
     cand_start.push(cands.len());
-    walks_n.clear();
-    walks_n.push(n as f64);
-    ca.clear();
-    ca.resize(n, 1.0);
-    cb.resize(n, 0.0);
+    if dynamic {
+        walks_n.clear();
+        walks_n.push(n as f64);
+        ca.clear();
+        ca.resize(n, 1.0);
+        cb.resize(n, 0.0);
+    }
     for i in 1..len {
         let qk = qs[i - 1] as usize;
         // Walk counts (an upper bound of the full search's candidate count).
-        {
+        if dynamic {
             let allow = &plan.chain_allow[qk];
             cb[0] = 0.0;
             for ((o, &c), &al) in cb[1..n].iter_mut().zip(&ca[..n - 1]).zip(&allow[..n - 1]) {
@@ -1135,7 +1155,7 @@ fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize,
 /// Costs are non-negative, so every `g ≥ U ≥ 0` and rounding up is a
 /// relative nudge.
 #[inline(always)]
-fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, dynamic: bool) {
     const UP: f32 = 1.0 + 1.0 / 4_194_304.0;
     let lay = &plan.sg.layout;
     let BoundedWs {
@@ -1151,7 +1171,9 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
     // No pruning at or before the last step whose U is unknown.
     let inf_until = u.iter().rposition(|x| !x.is_finite());
     let last = len - 1;
-    reach[last * n..].fill(last as u16);
+    if dynamic {
+        reach[last * n..].fill(last as u16);
+    }
     let finite_last = inf_until.is_none_or(|k| k < last);
     if finite_last {
         ga.fill(u[last]);
@@ -1163,7 +1185,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
     for i in (0..last).rev() {
         let qk = qs[i] as usize;
         let here = i as u16;
-        {
+        if dynamic {
             let (lo, hi) = reach.split_at_mut((i + 1) * n);
             let (ri, rn) = (&mut lo[i * n..], &hi[..n]);
             let allow = &plan.chain_allow[qk];
