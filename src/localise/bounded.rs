@@ -23,23 +23,33 @@
 //!
 //! * `L` comes from [`CostModel::bounds`]: for descriptor costs an `f32`
 //!   SIMD distance with a proven error margin.
-//! * `U_i` comes from a forward Viterbi pass over the lower bounds: the best
-//!   walks to the best few end states, re-scored exactly, and kept only if
-//!   they are simple paths (so real candidates). `U_i` is the worst of the
-//!   first `top` such paths, or `+∞` when fewer are found.
+//! * `U_i` comes from a forward Viterbi pass over the lower bounds (the
+//!   best walks to the best few end states, re-scored exactly, kept only if
+//!   they are simple paths, so real candidates) together with a small beam
+//!   of such paths carried forward (long walks often loop). `U_i` is the
+//!   `top`-th best of them, or `+∞` when fewer are found (then nothing is
+//!   pruned up to step `i`).
 //! * After the search we check `score(top-th kept) ≤ U_i` at every step; it
 //!   implies `T_i ≤ U_i`, so the result is certified. If a check fails the
 //!   route is re-run on the tree engine (counted in [`BoundedPlan::fallbacks`]).
 //!
 //! The floor quirk of the culling formula (`floor(n/100·100)` may be `n−1`,
 //! dropping the worst candidate) needs the full count `n`, which pruning
-//! does not know. While nothing has been pruned the engine applies it
-//! exactly. Afterwards it keeps a few *sentinels*: pruned candidates of the
-//! full search, extended every step, that are worse than every kept
-//! candidate. The quirk drops the single worst candidate of the full
-//! search, which then is not a kept one; the worst sentinel is retired each
-//! step (it might be the one dropped). If no sentinel is worse than the
-//! kept candidates the route falls back to the tree engine.
+//! does not know:
+//!
+//! * a *reach* row per step (the last step a walk can reach under the turn
+//!   rules) tells when no descendant of a pruned candidate can exist any
+//!   more; then the kept set is the full one and the quirk is applied
+//!   exactly;
+//! * a walk count per step bounds `n`; at or below `cull_above` the quirk
+//!   cannot fire;
+//! * otherwise a few *sentinels* (pruned candidates of the full search,
+//!   extended every step, the worst retired each step since it may be the
+//!   one dropped) that are worse than every kept candidate show that the
+//!   quirk drops none of ours;
+//! * failing that, the worst kept candidate is marked *uncertain* (it may be
+//!   gone from the full search), with its descendants; the route falls back
+//!   to the tree engine only if an uncertain candidate reaches the top-k.
 //!
 //! The simple-path rule and the turn rules are applied to every kept
 //! candidate exactly as in the tree engine; the bounds may ignore them
