@@ -447,7 +447,7 @@ pub fn evaluate_area_with(
     line_chart(
         &fig.join("improved.png"),
         &Chart {
-            title: "Ours (AR residual likelihood; fused S1+S2) vs the authors' ES (top-1)",
+            title: "Ours (AR; fused S1+S2) vs the authors' ES, top-1",
             x_label: "route length",
             y_label: "localised (%)",
             x: (1.0, lengths),
