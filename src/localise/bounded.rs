@@ -62,10 +62,10 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
 
-use super::golden::{AreaGraph, turn_bit};
+use super::golden::AreaGraph;
 use super::search::{
     CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode, Workspace,
-    cull, search_route, select_top,
+    cull, search_route, select_top, turn_penalty,
 };
 
 /// How many sentinels are kept.
@@ -221,13 +221,7 @@ static PLAN_IDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::ne
 /// Penalty of edge `v → s` under the turn rule, for a step whose query bit
 /// is `qbit`: 0, the soft penalty, or `+∞` (hard, differing bit).
 fn edge_penalty(graph: &AreaGraph, cfg: &SearchConfig, v: u32, s: u32, qbit: Option<bool>) -> f64 {
-    let Some(q) = qbit else { return 0.0 };
-    let differs = turn_bit(graph.yaw(v), graph.yaw(s), cfg.turn_threshold_deg) != q;
-    match cfg.turns {
-        TurnMode::Hard if differs => f64::INFINITY,
-        TurnMode::Soft(p) if differs => p,
-        _ => 0.0,
-    }
+    turn_penalty(graph, cfg, v, s, qbit).unwrap_or(f64::INFINITY)
 }
 
 const QSTATES: [Option<bool>; 3] = [None, Some(false), Some(true)];
@@ -489,7 +483,6 @@ impl<'a> BoundedPlan<'a> {
         let cfg = &self.cfg;
         let n = graph.len();
         let len = query.route.len();
-        let t_deg = cfg.turn_threshold_deg;
         let Workspace {
             tree,
             record_tops,
@@ -641,16 +634,12 @@ impl<'a> BoundedPlan<'a> {
                     if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
                         continue;
                     }
-                    let mut penalty = None;
-                    let differs = |q: bool| turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q;
-                    match (cfg.turns, qbit) {
-                        (TurnMode::Hard, Some(q)) if differs(q) => continue,
-                        (TurnMode::Soft(p), Some(q)) if differs(q) => penalty = Some(p),
-                        _ => {}
-                    }
+                    let Some(penalty) = turn_penalty(graph, cfg, v, s, qbit) else {
+                        continue;
+                    };
                     let p2 = lay.pos[s as usize] as usize;
                     let gp = f64::from(gi[p2]) + slack;
-                    let lower = base + (penalty.unwrap_or(0.0) + f64::from(li[p2]));
+                    let lower = base + (penalty + f64::from(li[p2]));
                     let pend = |score: f64, exact: bool| Pend {
                         parent: c,
                         loc: s,
@@ -666,7 +655,7 @@ impl<'a> BoundedPlan<'a> {
                         continue;
                     }
                     let d = costs_exact(costs, self.cost, m, qn, s);
-                    let sc = base + penalty.map_or(d, |p| p + d);
+                    let sc = base + (penalty + d);
                     if sc <= gp {
                         next.push(tree.push(s, c, sc, o as u8));
                     } else {

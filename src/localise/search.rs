@@ -353,7 +353,6 @@ pub fn search_route(
 ) -> Vec<Rank> {
     let graph = sg.graph;
     let len = query.route.len();
-    let t_deg = cfg.turn_threshold_deg;
     let Workspace {
         tree,
         cur,
@@ -410,20 +409,17 @@ pub fn search_route(
                 if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
                     continue;
                 }
-                let mut penalty = None;
-                let differs = |q: bool| turn_bit(graph.yaw(v), graph.yaw(s), t_deg) != q;
-                match (cfg.turns, qbit) {
-                    (TurnMode::Hard, Some(q)) if differs(q) => continue,
-                    (TurnMode::Soft(p), Some(q)) if differs(q) => penalty = Some(p),
-                    _ => {}
-                }
+                let Some(penalty) = turn_penalty(graph, cfg, v, s, qbit) else {
+                    continue;
+                };
                 let d = if edge {
                     cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
                 } else {
                     memo.get(costs, s)
                 };
-                // (IEEE addition is commutative, so this equals the reference's `inc += p`.)
-                let inc = penalty.map_or(d, |p| p + d);
+                // (IEEE addition is commutative, so this equals the reference's
+                // `inc += p`; with no penalty, 0 + d is d exactly for d ≥ 0.)
+                let inc = penalty + d;
                 let id = tree.push(s, c, base + inc, o as u8);
                 next.push(id);
             }
@@ -431,6 +427,28 @@ pub fn search_route(
         std::mem::swap(cur, next);
     }
     ranks
+}
+
+/// The turn rule for the step `v → s` of a query whose turn bit is `qbit`:
+/// `None` when the hard constraint drops the step, else the penalty it pays
+/// (0 unless a soft constraint sees a differing bit). One rule for every
+/// engine.
+pub(crate) fn turn_penalty(
+    graph: &AreaGraph,
+    cfg: &SearchConfig,
+    v: u32,
+    s: u32,
+    qbit: Option<bool>,
+) -> Option<f64> {
+    let Some(q) = qbit else {
+        return Some(0.0);
+    };
+    let differs = turn_bit(graph.yaw(v), graph.yaw(s), cfg.turn_threshold_deg) != q;
+    match cfg.turns {
+        TurnMode::Hard if differs => None,
+        TurnMode::Soft(p) if differs => Some(p),
+        _ => Some(0.0),
+    }
 }
 
 /// Keeps the `keep` best of `cur` (in any order).
