@@ -1,6 +1,7 @@
 //! The whole pipeline, end to end, through the `yah` binary, on a cut-down
-//! pipeline: the Helsinki extract's primary roads only (~350 locations, a
-//! 120-location test area, one epoch of the tiny preset).
+//! pipeline: the Helsinki extract's primary roads only (~350 locations in
+//! shards of 25, so that a stage can be caught mid-run; a
+//! 120-location test area, two epochs of the tiny preset).
 //!
 //! * a smoke run of every stage (graph, tiles, views, train, embed, eval);
 //! * a rerun of a finished dataset, training and embedding reuses
@@ -39,7 +40,7 @@ name = "smoke"
 osm = "{osm}"
 out = "{out}"
 seed = 7
-shard_size = 100
+shard_size = 25
 
 [graph]
 road_classes = ["primary"]
