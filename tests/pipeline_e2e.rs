@@ -231,13 +231,24 @@ fn copy_tree(from: &Path, to: &Path) {
 
 /// Starts `yah -q <args>` in the background.
 fn spawn(args: &[&str]) -> Child {
-    Command::new(YAH)
-        .args(args)
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(YAH);
+    cmd.args(args)
         .env("OMP_WAIT_POLICY", "PASSIVE")
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("yah starts")
+        .stderr(Stdio::null());
+    // A job started in the background by a non-interactive shell (as CI
+    // runners start `make test`) inherits SIGINT ignored, so Ctrl-C could
+    // never reach yah. Give the child the default disposition a user's
+    // terminal gives it, so that the SIGINT below is a real stop.
+    // SAFETY: signal() is async-signal-safe; nothing else runs in the child.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    cmd.spawn().expect("yah starts")
 }
 
 /// Stops `child` with `signal` once `ready()` holds (or it has finished).
