@@ -629,12 +629,8 @@ impl<'a> BoundedPlan<'a> {
                 let ci = c as usize;
                 let v = tree.loc[ci];
                 let base = tree.score[ci];
-                let e0 = sg.edge_start[v as usize] as usize;
                 for (o, &s) in graph.successors(v).iter().enumerate() {
-                    if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
-                        continue;
-                    }
-                    let Some(penalty) = turn_penalty(graph, cfg, v, s, qbit) else {
+                    let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
                         continue;
                     };
                     let p2 = lay.pos[s as usize] as usize;

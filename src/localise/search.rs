@@ -403,13 +403,8 @@ pub fn search_route(
             let ci = c as usize;
             let v = tree.loc[ci];
             let base = tree.score[ci];
-            let e0 = sg.edge_start[v as usize] as usize;
             for (o, &s) in graph.successors(v).iter().enumerate() {
-                // A candidate of m locations has m-1 edges.
-                if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
-                    continue;
-                }
-                let Some(penalty) = turn_penalty(graph, cfg, v, s, qbit) else {
+                let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
                     continue;
                 };
                 let d = if edge {
@@ -427,6 +422,33 @@ pub fn search_route(
         std::mem::swap(cur, next);
     }
     ranks
+}
+
+impl SearchGraph<'_> {
+    /// Whether candidate `c` (of `m` locations, ending at `v`) may step to
+    /// `s`, its successor number `o`, and the turn penalty it then pays:
+    /// `None` when `s` is already on the candidate (no revisits) or the hard
+    /// turn constraint drops the step. One rule for every engine.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub(crate) fn step_penalty(
+        &self,
+        tree: &Tree,
+        c: u32,
+        v: u32,
+        (o, s): (usize, u32),
+        m: usize,
+        cfg: &SearchConfig,
+        qbit: Option<bool>,
+    ) -> Option<f64> {
+        // A candidate of m locations has m-1 edges; one with fewer than the
+        // shortest way back from s cannot contain s.
+        let e = self.edge_start[v as usize] as usize + o;
+        if (self.back_dist[e] as usize) < m && tree.on_path(c, s) {
+            return None;
+        }
+        turn_penalty(self.graph, cfg, v, s, qbit)
+    }
 }
 
 /// The turn rule for the step `v → s` of a query whose turn bit is `qbit`:
