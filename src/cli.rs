@@ -75,8 +75,14 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One line: the context chain, outermost first.
-            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            // One line: the context chain, outermost first. A cause that
+            // its wrapper already quotes (`path: cause`) is not repeated.
+            let mut chain: Vec<String> = Vec::new();
+            for c in e.chain().map(|c| c.to_string()) {
+                if !chain.last().is_some_and(|l| l.contains(&c)) {
+                    chain.push(c);
+                }
+            }
             eprintln!("yah: error: {}", chain.join(": "));
             ExitCode::FAILURE
         }

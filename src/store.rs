@@ -14,8 +14,9 @@ use sha2::{Digest, Sha256};
 /// Errors of the storage layer. Each names the path it concerns.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
-    /// Any I/O failure, with the file it happened on.
-    #[error("{path}: {source}")]
+    /// Any I/O failure, with the file it happened on (and, for a full disk
+    /// or a missing permission, what to do).
+    #[error("{path}: {source}{hint}", hint = io_hint(source))]
     Io {
         /// The file or directory concerned.
         path: PathBuf,
@@ -23,6 +24,24 @@ pub enum StoreError {
         #[source]
         source: io::Error,
     },
+}
+
+/// What to do after an I/O error that the user, not yah, must fix. Every
+/// output is written to a temporary file and renamed, so earlier outputs
+/// survive such a failure and a rerun resumes.
+fn io_hint(e: &io::Error) -> &'static str {
+    use io::ErrorKind::*;
+    match e.kind() {
+        StorageFull | QuotaExceeded | FileTooLarge => {
+            "; free some disk space (or set another `out` directory) and rerun: \
+             what was already written is intact, and complete outputs are reused"
+        }
+        PermissionDenied | ReadOnlyFilesystem => {
+            "; make the directory writable (or set another `out` directory) and \
+             rerun: existing outputs were not touched"
+        }
+        _ => "",
+    }
 }
 
 impl StoreError {
@@ -185,6 +204,17 @@ pub fn write_parquet(
             Ok::<_, parquet::errors::ParquetError>(())
         })();
         res.map_err(|e| {
+            // A failed write underneath (a full disk) stays an I/O error,
+            // so it is reported as one, with its advice.
+            if let parquet::errors::ParquetError::External(b) = e {
+                match b.downcast::<io::Error>() {
+                    Ok(io) => return *io,
+                    Err(b) => {
+                        fmt_err = Some(b.to_string());
+                        return io::Error::other(b.to_string());
+                    }
+                }
+            }
             let m = e.to_string();
             fmt_err = Some(m.clone());
             io::Error::other(m)

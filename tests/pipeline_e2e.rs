@@ -358,3 +358,140 @@ fn sharded_dataset_runs_union_into_the_single_run() {
         "sharded union",
     );
 }
+
+/// linux/capability.h's CAP_DAC_OVERRIDE (libc does not export it).
+const CAP_DAC_OVERRIDE: libc::c_ulong = 1;
+
+/// How a write-failure run is held back.
+#[derive(Clone, Copy, Debug)]
+enum Obstacle {
+    /// Files may not grow past this many bytes (RLIMIT_FSIZE, with SIGXFSZ
+    /// ignored, so writes fail with EFBIG as they would with ENOSPC on a
+    /// full disk).
+    FileSize(u64),
+    /// The output directory is read-only to the run (mode 0555; a root
+    /// run also loses CAP_DAC_OVERRIDE, which would let it write anyway).
+    ReadOnly,
+}
+
+/// Runs `yah -q <args>` under `obstacle`, expecting it to fail.
+fn yah_blocked(args: &[&str], obstacle: Obstacle) -> Output {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(YAH);
+    cmd.args(args).env("OMP_WAIT_POLICY", "PASSIVE");
+    // SAFETY: setrlimit, signal and prctl are async-signal-safe; nothing
+    // else runs in the child before exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            match obstacle {
+                Obstacle::FileSize(bytes) => {
+                    let lim = libc::rlimit {
+                        rlim_cur: bytes,
+                        rlim_max: bytes,
+                    };
+                    if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+                }
+                Obstacle::ReadOnly => {
+                    // Root keeps every capability across exec unless it is
+                    // dropped from the bounding set first.
+                    if libc::geteuid() == 0
+                        && libc::prctl(libc::PR_CAPBSET_DROP, CAP_DAC_OVERRIDE, 0, 0, 0) != 0
+                    {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                }
+            }
+            Ok(())
+        });
+    }
+    let out = cmd.output().expect("yah starts");
+    assert!(
+        !out.status.success(),
+        "yah {args:?} under {obstacle:?} succeeded; it should have failed"
+    );
+    out
+}
+
+/// Temporary files a failed writer left behind.
+fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".yah-tmp-"))
+        .collect()
+}
+
+#[test]
+fn disk_full_and_permission_errors_leave_previous_outputs_intact() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("blocked");
+    let p = pipeline(dir.path(), &out, 2);
+    let p = p.to_str().unwrap();
+    for stage in ["graph", "tiles", "views"] {
+        yah(&["-q", stage, "--pipeline", p]);
+    }
+    let before = snapshot(&out);
+    // Two shards of each stage go missing, so the stages have work to do.
+    let gone = [
+        "tiles-00003.parquet",
+        "tiles-00007.parquet",
+        "views-00002.parquet",
+        "views-00005.parquet",
+    ];
+    for g in gone {
+        assert!(before.contains_key(g), "{g} was not written");
+        std::fs::remove_file(out.join(g)).unwrap();
+    }
+    let smallest = ["locations.parquet", gone[0], gone[2]]
+        .iter()
+        .map(|k| before[*k].len() as u64)
+        .min()
+        .unwrap();
+    let intact = |what: &str| {
+        let now = snapshot(&out);
+        for (k, v) in &now {
+            assert!(before.get(k) == Some(v), "{what}: {k} changed or appeared");
+        }
+        for k in before.keys().filter(|k| !gone.contains(&k.as_str())) {
+            assert!(now.contains_key(k), "{what}: {k} disappeared");
+        }
+        let left = leftovers(&out);
+        assert!(left.is_empty(), "{what}: temporary files left: {left:?}");
+    };
+
+    // A full disk: every stage's rewrite fails, nothing written is harmed.
+    let full = Obstacle::FileSize(smallest / 2);
+    for stage in ["graph", "tiles", "views"] {
+        let o = yah_blocked(&["-q", stage, "--pipeline", p], full);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(out.to_str().unwrap()) && err.contains("free some disk space"),
+            "{stage}: the error should name the file and say what to do:\n{err}"
+        );
+        intact(&format!("{stage} on a full disk"));
+    }
+
+    // A read-only output directory.
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o555)).unwrap();
+    for stage in ["graph", "tiles", "views"] {
+        let o = yah_blocked(&["-q", stage, "--pipeline", p], Obstacle::ReadOnly);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(out.to_str().unwrap()) && err.contains("make the directory writable"),
+            "{stage}: the error should name the directory and say what to do:\n{err}"
+        );
+        intact(&format!("{stage} in a read-only directory"));
+    }
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o755)).unwrap();
+
+    // Once the obstacle is gone, a rerun completes the dataset exactly.
+    for stage in ["graph", "tiles", "views"] {
+        yah(&["-q", stage, "--pipeline", p]);
+    }
+    assert_same_files(&snapshot(&out), &before, |_| true, "after the obstacles");
+}
