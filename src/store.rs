@@ -118,9 +118,107 @@ pub fn sha256_bytes(bytes: &[u8]) -> String {
     hex::encode(Sha256::digest(bytes))
 }
 
+/// Every regular file under `dir` (recursively, sorted), except hidden
+/// ones (a stopped writer's temporary files).
+pub fn files_under(dir: &Path) -> Result<Vec<PathBuf>, StoreError> {
+    fn walk(d: &Path, out: &mut Vec<PathBuf>) -> Result<(), StoreError> {
+        for e in fs::read_dir(d).map_err(|e| StoreError::io(d, e))? {
+            let e = e.map_err(|e| StoreError::io(d, e))?;
+            let p = e.path();
+            if e.file_name().to_string_lossy().starts_with('.') {
+                continue;
+            }
+            if p.is_dir() {
+                walk(&p, out)?;
+            } else {
+                out.push(p);
+            }
+        }
+        Ok(())
+    }
+    let mut v = Vec::new();
+    walk(dir, &mut v)?;
+    v.sort();
+    Ok(v)
+}
+
+/// A record, written beside derived outputs, of the digest of the inputs
+/// they were made from and the SHA-256 of each output. A stage whose work
+/// is a pure function of its inputs (`yah embed`, `yah eval`) checks it to
+/// reuse complete outputs on a rerun, and rewrites it after a fresh run.
+pub struct ReuseRecord {
+    path: PathBuf,
+}
+
+impl ReuseRecord {
+    /// The record at `path`.
+    pub fn at(path: impl Into<PathBuf>) -> Self {
+        ReuseRecord { path: path.into() }
+    }
+
+    /// Whether the record says `outputs` were made from `inputs` and each
+    /// still has the bytes recorded (so nothing was corrupted or removed).
+    pub fn is_current(&self, inputs: &str, outputs: &[PathBuf]) -> bool {
+        let Ok(text) = fs::read_to_string(&self.path) else {
+            return false;
+        };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+            return false;
+        };
+        let Some(recorded) = v["outputs"].as_object() else {
+            return false;
+        };
+        v["inputs"].as_str() == Some(inputs)
+            && !outputs.is_empty()
+            && recorded.len() == outputs.len()
+            && outputs.iter().all(|o| {
+                let sha = sha256_file(o).ok();
+                recorded.get(&self.key(o)).and_then(|s| s.as_str()) == sha.as_deref()
+            })
+    }
+
+    /// An output's name in the record: its path from the record's folder
+    /// when it lies below it, so that the record survives a change of the
+    /// working directory.
+    fn key(&self, o: &Path) -> String {
+        let base = self.path.parent().unwrap_or(Path::new(""));
+        o.strip_prefix(base)
+            .unwrap_or(o)
+            .to_string_lossy()
+            .into_owned()
+    }
+
+    /// Records that `outputs` (as they are now) were made from `inputs`.
+    pub fn write(&self, inputs: &str, outputs: &[PathBuf]) -> Result<(), StoreError> {
+        let mut m = serde_json::Map::new();
+        for o in outputs {
+            m.insert(self.key(o), sha256_file(o)?.into());
+        }
+        let v = serde_json::json!({ "inputs": inputs, "outputs": m });
+        write_bytes_atomic(&self.path, format!("{v:#}\n").as_bytes())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reuse_record_tracks_inputs_and_output_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out.bin");
+        write_bytes_atomic(&out, b"made").unwrap();
+        let rec = ReuseRecord::at(dir.path().join("out.inputs.json"));
+        let outs = vec![out.clone()];
+        assert!(!rec.is_current("in-1", &outs), "no record yet");
+        rec.write("in-1", &outs).unwrap();
+        assert!(rec.is_current("in-1", &outs));
+        assert!(!rec.is_current("in-2", &outs), "other inputs");
+        write_bytes_atomic(&out, b"corrupt").unwrap();
+        assert!(!rec.is_current("in-1", &outs), "changed output");
+        let more = vec![out.clone(), dir.path().join("other")];
+        assert!(!rec.is_current("in-1", &more), "an output not recorded");
+    }
 
     #[test]
     fn failed_write_leaves_previous_file() {

@@ -194,23 +194,30 @@ fn whole_pipeline_smoke_run_and_rerun_reuses_everything() {
     for stage in ["graph", "tiles", "views"] {
         yah(&["-q", stage, "--pipeline", p]);
     }
-    // A finished training run only re-saves; embed sees that nothing it
-    // depends on changed and keeps its descriptors.
+    // A finished training run only re-saves; embed and eval see that
+    // nothing they depend on changed and keep their outputs.
     yah(&["-q", "train", "--pipeline", p, "--resume"]);
     let embed = yah(&["embed", "--pipeline", p]);
+    // eval sees the same exported area and keeps its results.
+    let eval = yah(&["eval", "--pipeline", p]);
     let took = t0.elapsed();
-    assert!(
-        String::from_utf8_lossy(&embed.stdout).contains("up to date"),
-        "embed reran: {}",
-        String::from_utf8_lossy(&embed.stdout)
-    );
+    for (stage, o) in [("embed", &embed), ("eval", &eval)] {
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("up to date"),
+            "{stage} reran: {}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
     let again = snapshot(&out);
     assert_same_files(&again, &r.files, dataset_file, "rerun");
     assert_same_files(
         &again,
         &r.files,
-        |k| matches!(k, "train/model.safetensors" | "descriptors.parquet"),
-        "rerun of train and embed",
+        |k| {
+            matches!(k, "train/model.safetensors" | "descriptors.parquet")
+                || k.starts_with("eval/core/")
+        },
+        "rerun of train, embed and eval",
     );
     // Generous: the stages read and checksum their shards, nothing more.
     assert!(took < Duration::from_secs(30), "rerun took {took:?}");

@@ -7,6 +7,7 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 
 use crate::localise::golden::GoldenArea;
+use crate::store::{ReuseRecord, files_under, sha256_bytes, sha256_file};
 
 use super::report::{ReportOptions, embedding_report, evaluate_area_with};
 
@@ -33,6 +34,11 @@ pub struct EvalArgs {
     /// candidate; the rows are named es_s1_softturns30p<P>_keep100.
     #[arg(long)]
     pub turn_penalty: Option<f64>,
+    /// With --pipeline: evaluate even when an area's results are up to
+    /// date with its exported data and descriptors (the record
+    /// `<out>/eval/<area>.inputs.json` says so).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Parts of the evaluation.
@@ -89,8 +95,22 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                     .clone()
                     .unwrap_or_else(|| p.dataset.out.join("eval"))
                     .join(&name);
-                let page = evaluate_area_with(&golden, &out, &opts)?;
-                println!("{name}: report {}", page.display());
+                // The results are a pure function of the exported area
+                // (descriptors, graph, routes) and the options: a rerun
+                // with the same ones reuses them (`make demo` again).
+                let inputs = eval_inputs(&golden, &opts)?;
+                let record = ReuseRecord::at(out.with_extension("inputs.json"));
+                let page = out.join("report").join("index.html");
+                if !a.force && out.is_dir() && record.is_current(&inputs, &files_under(&out)?) {
+                    println!(
+                        "{name}: report {} (up to date; --force re-evaluates)",
+                        page.display()
+                    );
+                } else {
+                    let page = evaluate_area_with(&golden, &out, &opts)?;
+                    record.write(&inputs, &files_under(&out)?)?;
+                    println!("{name}: report {}", page.display());
+                }
                 print_headline(&out.join("summary.json"))?;
             }
             Ok(())
@@ -105,6 +125,24 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// A digest of what an area's evaluation depends on: every file of its
+/// golden-layout folder, the options and yah's version.
+fn eval_inputs(golden: &std::path::Path, opts: &ReportOptions) -> anyhow::Result<String> {
+    let mut parts = vec![
+        env!("CARGO_PKG_VERSION").to_string(),
+        format!("{:?}", opts.turn_penalty),
+    ];
+    for f in files_under(golden)? {
+        let name = f
+            .strip_prefix(golden)
+            .unwrap_or(&f)
+            .to_string_lossy()
+            .into_owned();
+        parts.push(format!("{name} {}", sha256_file(&f)?));
+    }
+    Ok(sha256_bytes(parts.join("\n").as_bytes()))
 }
 
 /// Prints the three headline numbers of an area's `summary.json`: top-1%

@@ -217,9 +217,10 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
     // these, and they are intact, a rerun (`make demo` again) reuses them.
     let inputs = embed_inputs(&model_path, &r.out_dir, &r.cfg.preset, &ids)?;
     let record = out.with_extension("inputs.json");
+    let record = crate::store::ReuseRecord::at(record);
     if !a.force
         && let Some(inputs) = &inputs
-        && descriptors_up_to_date(&out, &record, inputs)
+        && record.is_current(inputs, std::slice::from_ref(&out))
     {
         if crate::progress::verbosity() >= 0 {
             println!(
@@ -235,11 +236,7 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     descriptors::write_parquet(&out, &ids, &rows, &r.cfg.preset)?;
     if let Some(inputs) = inputs {
-        let done = serde_json::json!({
-            "inputs": inputs,
-            "descriptors_sha256": crate::store::sha256_file(&out)?,
-        });
-        crate::store::write_bytes_atomic(&record, format!("{done:#}\n").as_bytes())?;
+        record.write(&inputs, std::slice::from_ref(&out))?;
     }
     if crate::progress::verbosity() >= 0 {
         println!("{} locations -> {}", rows.len(), out.display());
@@ -270,16 +267,4 @@ fn embed_inputs(
     Ok(Some(crate::store::sha256_bytes(
         parts.join("\n").as_bytes(),
     )))
-}
-
-/// Whether `out` was written from `inputs` and still has the bytes recorded.
-fn descriptors_up_to_date(out: &std::path::Path, record: &std::path::Path, inputs: &str) -> bool {
-    let Ok(text) = std::fs::read_to_string(record) else {
-        return false;
-    };
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
-        return false;
-    };
-    v["inputs"].as_str() == Some(inputs)
-        && crate::store::sha256_file(out).ok().as_deref() == v["descriptors_sha256"].as_str()
 }
