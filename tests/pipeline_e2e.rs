@@ -174,6 +174,7 @@ fn whole_pipeline_smoke_run_and_rerun_reuses_everything() {
         "train/metrics.csv",
         "descriptors.parquet",
         "eval/core/report/index.html",
+        "eval/core/report/retrieval.png",
         "eval/core/summary.json",
     ] {
         assert!(r.files.contains_key(f), "{f} missing from the smoke run");

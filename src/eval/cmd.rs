@@ -9,7 +9,8 @@ use clap::{Args, Subcommand};
 use crate::localise::golden::GoldenArea;
 use crate::store::{ReuseRecord, files_under, sha256_bytes, sha256_file};
 
-use super::report::{ReportOptions, embedding_report, evaluate_area_with};
+use super::report::{ReportOptions, embedding_report, evaluate_area_full, evaluate_area_with};
+use super::retrieval::AreaImages;
 
 /// Arguments of `yah eval`.
 #[derive(Debug, Args)]
@@ -87,18 +88,25 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         None if a.pipeline.is_some() => {
             let path = a.pipeline.expect("checked");
             let p = crate::pipeline::Pipeline::load(&path)?;
-            let areas = super::dataset::export_areas(&p)
+            let (locations, areas) = super::dataset::export_areas(&p)
                 .with_context(|| format!("exporting the test areas of {}", path.display()))?;
-            for (name, golden) in areas {
+            for area in areas {
+                let (name, golden) = (&area.name, &area.folder);
+                let images = AreaImages {
+                    dataset: p.dataset.out.clone(),
+                    locations: locations.clone(),
+                    states: area.states.clone(),
+                    spec: p.views.crop_spec(),
+                };
                 let out = a
                     .out
                     .clone()
                     .unwrap_or_else(|| p.dataset.out.join("eval"))
-                    .join(&name);
+                    .join(name);
                 // The results are a pure function of the exported area
                 // (descriptors, graph, routes) and the options: a rerun
                 // with the same ones reuses them (`make demo` again).
-                let inputs = eval_inputs(&golden, &opts)?;
+                let inputs = eval_inputs(golden, &opts)?;
                 let record = ReuseRecord::at(out.with_extension("inputs.json"));
                 let page = out.join("report").join("index.html");
                 if !a.force && out.is_dir() && record.is_current(&inputs, &files_under(&out)?) {
@@ -107,7 +115,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                         page.display()
                     );
                 } else {
-                    let page = evaluate_area_with(&golden, &out, &opts)?;
+                    let page = evaluate_area_full(golden, &out, &opts, Some(&images))?;
                     record.write(&inputs, &files_under(&out)?)?;
                     println!("{name}: report {}", page.display());
                 }

@@ -95,9 +95,21 @@ fn read_descriptors(path: &Path) -> anyhow::Result<HashMap<u32, LocationDescript
     Ok(out)
 }
 
+/// A test area written in the golden layout.
+#[derive(Debug, Clone)]
+pub struct ExportedArea {
+    /// The area's name.
+    pub name: String,
+    /// Its golden-layout folder.
+    pub folder: PathBuf,
+    /// Per golden state (row of the descriptor arrays), in order: its
+    /// location and direction of travel.
+    pub states: Vec<(u32, Direction)>,
+}
+
 /// Writes every test area of the pipeline's dataset in the golden layout
-/// and returns the folders, one per area, in configuration order.
-pub fn export_areas(p: &Pipeline) -> anyhow::Result<Vec<(String, PathBuf)>> {
+/// and returns them in configuration order, with the dataset's locations.
+pub fn export_areas(p: &Pipeline) -> anyhow::Result<(Vec<Location>, Vec<ExportedArea>)> {
     let dir = &p.dataset.out;
     let locations = read_locations(&dir.join("locations.parquet"))?;
     let edges = read_edges(&dir.join("edges.parquet"))?;
@@ -111,10 +123,14 @@ pub fn export_areas(p: &Pipeline) -> anyhow::Result<Vec<(String, PathBuf)>> {
     let mut out = Vec::new();
     for (a, spec) in p.test_areas.iter().enumerate() {
         let folder = dir.join("golden").join(&spec.name);
-        export_area(a as u16, &locations, &edges, &descriptors, p, &folder)?;
-        out.push((spec.name.clone(), folder));
+        let states = export_area(a as u16, &locations, &edges, &descriptors, p, &folder)?;
+        out.push(ExportedArea {
+            name: spec.name.clone(),
+            folder,
+            states,
+        });
     }
-    Ok(out)
+    Ok((locations, out))
 }
 
 fn export_area(
@@ -124,7 +140,7 @@ fn export_area(
     descriptors: &HashMap<u32, LocationDescriptors>,
     p: &Pipeline,
     folder: &Path,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<(u32, Direction)>> {
     let dirs = [Direction::Forward, Direction::Backward];
     let members: Vec<&Location> = locations.iter().filter(|l| l.area == Some(area)).collect();
     anyhow::ensure!(!members.is_empty(), "test area {area} has no locations");
@@ -191,5 +207,8 @@ fn export_area(
         p.dataset.seed ^ area as u64,
     )?;
     write_routes(folder, &graph, &routes)?;
-    Ok(())
+    Ok(members
+        .iter()
+        .flat_map(|l| dirs.map(|d| (l.id, d)))
+        .collect())
 }

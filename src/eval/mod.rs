@@ -10,5 +10,6 @@ pub mod dataset;
 pub mod embedding;
 pub mod plots;
 pub mod report;
+pub mod retrieval;
 
 pub use config::EvalConfig;

@@ -19,6 +19,8 @@ use crate::store::{StoreError, sha256_file, write_atomic, write_bytes_atomic};
 use super::embedding::EmbeddingMetrics;
 use super::plots::{Chart, PlotError, Series, line_chart};
 
+use super::retrieval::{AreaImages, RetrievalRow, write_retrieval_figure};
+
 /// Errors of the evaluation.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
@@ -31,6 +33,9 @@ pub enum EvalError {
     /// Drawing a chart failed.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// Reading the area's views or tiles for the retrieval figure failed.
+    #[error(transparent)]
+    Views(#[from] crate::views::ViewsError),
 }
 
 /// Summary figures of one embedding scale.
@@ -123,6 +128,17 @@ pub fn evaluate_area_with(
     golden: &Path,
     out: &Path,
     opts: &ReportOptions,
+) -> Result<PathBuf, EvalError> {
+    evaluate_area_full(golden, out, opts, None)
+}
+
+/// As [`evaluate_area_with`]; with the area's images, the report also
+/// shows the retrieval figure (`report/retrieval.png`).
+pub fn evaluate_area_full(
+    golden: &Path,
+    out: &Path,
+    opts: &ReportOptions,
+    images: Option<&AreaImages>,
 ) -> Result<PathBuf, EvalError> {
     let area = GoldenArea::read(golden)?;
     let sg = SearchGraph::new(&area.graph, area.routes.route_len());
@@ -507,13 +523,35 @@ pub fn evaluate_area_with(
         serde_json::json!({"manifest": manifest, "embedding": summaries, "localisation": table});
     let json = serde_json::to_string_pretty(&summary).expect("JSON of plain values");
     write_bytes_atomic(&out.join("summary.json"), json.as_bytes())?;
-    let html = render_html(&manifest, &summaries, &runs);
+    let retrieval = match images {
+        Some(images) if golden.join("es_s1_map.npy").is_file() => {
+            let f = area.features("es_s1")?;
+            write_retrieval_figure(
+                images,
+                &f.image,
+                &f.map,
+                RETRIEVAL_QUERIES,
+                0x5941_4820,
+                &fig.join("retrieval.png"),
+            )?
+        }
+        _ => None,
+    };
+    let html = render_html(&manifest, &summaries, &runs, retrieval.as_deref());
     let page = fig.join("index.html");
     write_bytes_atomic(&page, html.as_bytes())?;
     Ok(page)
 }
 
-fn render_html(manifest: &serde_json::Value, emb: &[EmbeddingSummary], runs: &[Run]) -> String {
+/// Queries in the retrieval figure.
+const RETRIEVAL_QUERIES: usize = 6;
+
+fn render_html(
+    manifest: &serde_json::Value,
+    emb: &[EmbeddingSummary],
+    runs: &[Run],
+    retrieval: Option<&[RetrievalRow]>,
+) -> String {
     let mut h = String::new();
     let _ = write!(
         h,
@@ -521,7 +559,7 @@ fn render_html(manifest: &serde_json::Value, emb: &[EmbeddingSummary], runs: &[R
 body{{font-family:sans-serif;margin:24px;max-width:1500px;color:#222}}\
 table{{border-collapse:collapse;margin:8px 0 20px}}td,th{{border:1px solid #bbb;padding:3px 8px;text-align:right}}\
 th{{background:#eee}}td:first-child{{text-align:left}}tr.ours td{{background:#eef7ee}}\
-.figs{{display:flex;flex-wrap:wrap;gap:12px}}.figs img{{width:480px;border:1px solid #ddd}}\
+.figs{{display:flex;flex-wrap:wrap;gap:12px}}img.wide{{max-width:100%}}.figs img{{width:480px;border:1px solid #ddd}}\
 pre{{background:#f6f6f6;padding:8px;font-size:12px;overflow:auto;max-height:260px}}</style></head><body>\
 <h1>yah evaluation: route localisation and embedding metrics</h1>"
     );
@@ -539,6 +577,25 @@ pre{{background:#f6f6f6;padding:8px;font-size:12px;overflow:auto;max-height:260p
             e.median_rank,
             e.average_precision
         );
+    }
+    if let Some(rows) = retrieval {
+        h.push_str(
+            "</table><h2>Retrieval examples (ES S1)</h2><p>Each row: a query 4-image (F, L, R, B), \
+then the five nearest map tiles by descriptor distance, nearest first. The true tile is framed \
+green, or shown last in orange when it is not among the five.</p>\
+<img class=\"wide\" src=\"retrieval.png\" alt=\"retrieval examples\"><table><tr><th>row</th>\
+<th>query state</th><th>location</th><th>rank of the true tile</th></tr>",
+        );
+        for (i, r) in rows.iter().enumerate() {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                i + 1,
+                r.state,
+                r.location_id,
+                r.rank
+            );
+        }
     }
     h.push_str("</table><h2>Route localisation (% of routes; lengths 5 / 10 / 20 / 40)</h2><table><tr><th>method</th><th>top-1 @5</th><th>@10</th><th>@20</th><th>@40</th><th>top-5 @5</th><th>@10</th><th>@20</th><th>@40</th></tr>");
     for r in runs {

@@ -91,11 +91,12 @@ pub fn write_preview(
     })
 }
 
-type TilePair = [Option<RgbImage>; 2];
+/// A location's S1 and S2 tiles (either may be missing).
+pub type TilePair = [Option<RgbImage>; 2];
 
 /// The S1 and S2 tiles of `ids` facing each location's forward heading, or
 /// `None` when the tiles set is absent or incomplete.
-fn read_tiles(
+pub fn read_tiles(
     dir: &Path,
     ids: &[u32],
     locations: &[Location],
