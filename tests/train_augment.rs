@@ -77,14 +77,43 @@ fn full_crop_without_jitter_is_the_plain_turned_pair() {
             orientation: o,
             jitter: [(1.0, 0.0, 0.0); 4],
         };
-        let (tile, views) = geometric(&pair, &d, 64);
-        let p = plain(&pair, 1, o, 64);
-        let (want_tile, want_views) = (
-            yah_chw(&tile),
-            views.iter().flat_map(yah_chw).collect::<Vec<_>>(),
-        );
-        assert_eq!(p.tile, want_tile);
-        assert_eq!(p.views, want_views);
+        assert_eq!(geometric(&pair, &d, 64), plain(&pair, 1, o, 64), "{o:?}");
+    }
+}
+
+#[test]
+fn at_the_input_size_samples_are_the_turned_images_normalised() {
+    // No resampling at the input size: exactly the turned images' pixels.
+    let scene = Scene::random(&mut ChaCha8Rng::seed_from_u64(9));
+    let pair = scene.pair(64, 64);
+    for o in all_orientations() {
+        let p = plain(&pair, 0, o, 64);
+        assert_eq!(p.tile, yah_chw(&o.tile(&pair.tiles[0])), "tile {o:?}");
+        let views: Vec<f32> = o.views(&pair.views).iter().flat_map(yah_chw).collect();
+        assert_eq!(p.views, views, "views {o:?}");
+    }
+}
+
+#[test]
+fn resampling_is_image_triangle_resize_without_the_byte_rounding() {
+    use image::imageops::{FilterType, resize};
+    let scene = Scene::random(&mut ChaCha8Rng::seed_from_u64(12));
+    let pair = scene.pair(256, 128);
+    for s in [64, 128, 200] {
+        let p = plain(&pair, 1, Orientation::default(), s);
+        let want = yah_chw(&resize(&pair.tiles[1], s, s, FilterType::Triangle));
+        let views: Vec<f32> = pair
+            .views
+            .iter()
+            .flat_map(|v| yah_chw(&resize(v, s, s, FilterType::Triangle)))
+            .collect();
+        // Rounding to bytes moves a value by at most half a level.
+        for (got, want) in p.tile.iter().chain(&p.views).zip(want.iter().chain(&views)) {
+            assert!(
+                (got - want).abs() <= 0.5 / 127.5 + 1e-6,
+                "{s}: {got} vs {want}"
+            );
+        }
     }
 }
 

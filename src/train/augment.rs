@@ -14,7 +14,7 @@
 //! [`Orientation`] applies the mirror first, then the turns, to both.
 
 use image::RgbImage;
-use image::imageops::{self, FilterType};
+use image::imageops;
 use rand::Rng;
 
 use super::data::LocationPair;
@@ -92,31 +92,125 @@ pub struct Sample {
     pub views: Vec<f32>,
 }
 
-/// Centre crop of side `side` (the location stays at the centre).
-fn centre_crop(img: &RgbImage, side: u32) -> RgbImage {
+/// A crop of a source image: left, top, width, height.
+type Rect = (u32, u32, u32, u32);
+
+/// Centre square of side `side` (clamped to the image; the location stays
+/// at the centre).
+fn centre_square(img: &RgbImage, side: u32) -> Rect {
     let (w, h) = img.dimensions();
     let side = side.min(w).min(h);
-    imageops::crop_imm(img, (w - side) / 2, (h - side) / 2, side, side).to_image()
+    ((w - side) / 2, (h - side) / 2, side, side)
 }
 
-fn resize(img: &RgbImage, s: u32) -> RgbImage {
-    if img.dimensions() == (s, s) {
-        img.clone()
-    } else {
-        imageops::resize(img, s, s, FilterType::Triangle)
+/// The taps of a 1-D triangle (linear) resampling of `n_in` samples to
+/// `n_out`, computed as `image::imageops::resize` with
+/// `FilterType::Triangle` computes them (same centres, support and
+/// normalisation): per output sample its first input and its weights, all
+/// `width` long (zero-padded).
+struct Taps {
+    first: Vec<usize>,
+    weights: Vec<f32>,
+    width: usize,
+}
+
+impl Taps {
+    fn new(n_in: u32, n_out: u32) -> Taps {
+        let ratio = n_in as f32 / n_out as f32;
+        let sratio = ratio.max(1.0);
+        let support = sratio; // the triangle's support is 1
+        let width = (2.0 * support).ceil() as usize + 2;
+        let mut first = Vec::with_capacity(n_out as usize);
+        let mut weights = vec![0.0; n_out as usize * width];
+        for o in 0..n_out {
+            let centre = (o as f32 + 0.5) * ratio;
+            let left = ((centre - support).floor() as i64).clamp(0, n_in as i64 - 1);
+            let right = ((centre + support).ceil() as i64).clamp(left + 1, n_in as i64);
+            let centre = centre - 0.5;
+            let ws = &mut weights[o as usize * width..][..width];
+            let mut sum = 0.0;
+            for (w, i) in ws.iter_mut().zip(left..right) {
+                let x = ((i as f32 - centre) / sratio).abs();
+                *w = if x < 1.0 { 1.0 - x } else { 0.0 };
+                sum += *w;
+            }
+            ws.iter_mut().for_each(|w| *w /= sum);
+            first.push(left as usize);
+        }
+        Taps {
+            first,
+            weights,
+            width,
+        }
+    }
+
+    /// Output `o`'s first input and weights; the weights may run past the
+    /// input's end, but only with zeros.
+    fn get(&self, o: usize) -> (usize, &[f32]) {
+        (self.first[o], &self.weights[o * self.width..][..self.width])
     }
 }
 
-/// Appends an image as CHW floats with the colour normalisation
-/// (x/255 − 0.5)/0.5 of the authors' code.
-fn push_chw(img: &RgbImage, out: &mut Vec<f32>) {
-    let (w, h) = img.dimensions();
-    let n = (w * h) as usize;
-    let start = out.len();
-    out.resize(start + 3 * n, 0.0);
-    for (i, p) in img.pixels().enumerate() {
-        for c in 0..3 {
-            out[start + c * n + i] = p[c] as f32 / 127.5 - 1.0;
+/// Resamples `crop` of `img` to `s`×`s` (triangle filter, as
+/// [`imageops::resize`]), normalises colours to (x/255 − 0.5)/0.5 and writes
+/// CHW floats into `out` (`3·s·s`) turned by `o`, all in one go: no
+/// intermediate images, no rounding to bytes in between.
+fn resample_into(img: &RgbImage, crop: Rect, s: u32, o: Orientation, out: &mut [f32]) {
+    let (x0, y0, cw, ch) = crop;
+    let (s_us, cw_us) = (s as usize, cw as usize);
+    let n = s_us * s_us;
+    assert_eq!(out.len(), 3 * n);
+    let stride = img.width() as usize * 3;
+    let raw = img.as_raw();
+    let (vt, ht) = (Taps::new(ch, s), Taps::new(cw, s));
+    // Vertical pass first (as `imageops::resize`): rows of the crop, 3·cw
+    // interleaved floats each, a contiguous multiply-add per tap.
+    let mut rows = vec![0.0f32; s_us * 3 * cw_us];
+    for (oy, acc) in rows.chunks_exact_mut(3 * cw_us).enumerate() {
+        let (top, ws) = vt.get(oy);
+        for (i, &w) in ws.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let start = (y0 as usize + top + i) * stride + x0 as usize * 3;
+            for (a, &p) in acc.iter_mut().zip(&raw[start..start + 3 * cw_us]) {
+                *a += p as f32 * w;
+            }
+        }
+    }
+    // Where output pixel (x, y) of the unturned image goes: an affine map
+    // of x and y, found by turning the corners.
+    let place = |x: i64, y: i64| -> i64 {
+        let (mut x, mut y) = (x, y);
+        let last = s as i64 - 1;
+        if o.mirror {
+            x = last - x;
+        }
+        for _ in 0..o.quarter_turns {
+            (x, y) = (y, last - x); // as imageops::rotate270
+        }
+        y * s as i64 + x
+    };
+    let base = place(0, 0);
+    let (dx, dy) = (place(1, 0) - base, place(0, 1) - base);
+    let (r, rest) = out.split_at_mut(n);
+    let (g, b) = rest.split_at_mut(n);
+    for (oy, row) in rows.chunks_exact(3 * cw_us).enumerate() {
+        let line = base + oy as i64 * dy;
+        for ox in 0..s_us {
+            let (left, ws) = ht.get(ox);
+            let (mut t0, mut t1, mut t2) = (0.0f32, 0.0f32, 0.0f32);
+            for (i, &w) in ws.iter().enumerate().take(cw_us - left) {
+                let p = &row[3 * (left + i)..][..3];
+                t0 += p[0] * w;
+                t1 += p[1] * w;
+                t2 += p[2] * w;
+            }
+            let at = (line + ox as i64 * dx) as usize;
+            // The byte path would clamp to 0..=255 before normalising.
+            r[at] = t0.clamp(0.0, 255.0) / 127.5 - 1.0;
+            g[at] = t1.clamp(0.0, 255.0) / 127.5 - 1.0;
+            b[at] = t2.clamp(0.0, 255.0) / 127.5 - 1.0;
         }
     }
 }
@@ -149,19 +243,71 @@ fn erase(chw: &mut [f32], side: u32, rng: &mut impl Rng) {
 /// The un-augmented inputs of a pair: tile `scale` (0 = S1, 1 = S2) whole,
 /// views whole, both turned by `orientation` (e.g. [`Orientation::REVERSE`]).
 pub fn plain(pair: &LocationPair, scale: usize, orientation: Orientation, input_px: u32) -> Sample {
-    let tile = orientation.tile(&resize(&pair.tiles[scale], input_px));
-    let views = orientation.views(&pair.views.clone().map(|v| resize(&v, input_px)));
-    to_sample(&tile, &views)
+    let whole = |img: &RgbImage| (0, 0, img.width(), img.height());
+    let t = &pair.tiles[scale];
+    let crops = Crops {
+        tile: whole(t),
+        views: pair.views.each_ref().map(whole),
+    };
+    let mut out = empty_sample(input_px);
+    build_into(
+        t,
+        &pair.views,
+        &crops,
+        orientation,
+        input_px,
+        &mut out.tile,
+        &mut out.views,
+    );
+    out
 }
 
-fn to_sample(tile: &RgbImage, views: &[RgbImage; 4]) -> Sample {
-    let mut t = Vec::new();
-    push_chw(tile, &mut t);
-    let mut v = Vec::new();
-    for view in views {
-        push_chw(view, &mut v);
+/// Which source view lands in each slot of the turned 4-image (see
+/// [`Orientation::views`]; each is also mirrored when `o.mirror`).
+fn view_sources(o: Orientation) -> [usize; 4] {
+    let mut v = if o.mirror { [0, 2, 1, 3] } else { [0, 1, 2, 3] };
+    for _ in 0..o.quarter_turns {
+        v = [v[2], v[0], v[3], v[1]];
     }
-    Sample { tile: t, views: v }
+    v
+}
+
+/// The crops of a sample: the tile's and each view's (in source order).
+struct Crops {
+    tile: Rect,
+    views: [Rect; 4],
+}
+
+/// Writes a sample made from crops of a tile and of each view, turned by
+/// `o`, into `tile_out` (`3·s·s`) and `views_out` (`4·3·s·s`).
+fn build_into(
+    tile: &RgbImage,
+    views: &[RgbImage; 4],
+    crops: &Crops,
+    o: Orientation,
+    s: u32,
+    tile_out: &mut [f32],
+    views_out: &mut [f32],
+) {
+    let n = 3 * (s * s) as usize;
+    resample_into(tile, crops.tile, s, o, tile_out);
+    // Views are mirrored, never turned: turning cycles them.
+    let mirror = Orientation {
+        quarter_turns: 0,
+        mirror: o.mirror,
+    };
+    for (slot, src) in views_out.chunks_exact_mut(n).zip(view_sources(o)) {
+        resample_into(&views[src], crops.views[src], s, mirror, slot);
+    }
+}
+
+/// A zeroed sample of side `s`.
+fn empty_sample(s: u32) -> Sample {
+    let n = 3 * (s * s) as usize;
+    Sample {
+        tile: vec![0.0; n],
+        views: vec![0.0; 4 * n],
+    }
 }
 
 /// The geometric part of an augmentation: scale, crop and orientation.
@@ -191,34 +337,70 @@ impl Draw {
 
 /// Applies a draw: crop the tile, jitter each view (a slightly smaller
 /// crop at a random offset), resize, orient both consistently.
-pub fn geometric(pair: &LocationPair, d: &Draw, input_px: u32) -> (RgbImage, [RgbImage; 4]) {
+pub fn geometric(pair: &LocationPair, d: &Draw, input_px: u32) -> Sample {
+    let mut out = empty_sample(input_px);
+    geometric_into(pair, d, input_px, &mut out.tile, &mut out.views);
+    out
+}
+
+/// [`geometric`], written into `tile_out` and `views_out`.
+fn geometric_into(
+    pair: &LocationPair,
+    d: &Draw,
+    input_px: u32,
+    tile_out: &mut [f32],
+    views_out: &mut [f32],
+) {
     let t = &pair.tiles[d.scale];
     let side = (t.width().min(t.height()) as f64 * d.crop).round() as u32;
-    let tile = d.orientation.tile(&resize(&centre_crop(t, side), input_px));
-    let mut views = pair.views.clone();
-    for (v, &(frac, ox, oy)) in views.iter_mut().zip(&d.jitter) {
+    let mut crops = [(0, 0, 0, 0); 4];
+    for ((c, v), &(frac, ox, oy)) in crops.iter_mut().zip(&pair.views).zip(&d.jitter) {
         let (w, h) = v.dimensions();
         let (cw, ch) = ((w as f64 * frac) as u32, (h as f64 * frac) as u32);
         let x0 = ((w - cw) as f64 * ox) as u32;
         let y0 = ((h - ch) as f64 * oy) as u32;
-        *v = resize(&imageops::crop_imm(v, x0, y0, cw, ch).to_image(), input_px);
+        *c = (x0, y0, cw, ch);
     }
-    (tile, d.orientation.views(&views))
+    let crops = Crops {
+        tile: centre_square(t, side),
+        views: crops,
+    };
+    build_into(
+        t,
+        &pair.views,
+        &crops,
+        d.orientation,
+        input_px,
+        tile_out,
+        views_out,
+    );
 }
 
 /// A full training augmentation of a pair.
 pub fn augment(pair: &LocationPair, spec: &AugmentSpec, rng: &mut impl Rng) -> Sample {
+    let mut s = empty_sample(spec.input_px);
+    augment_into(pair, spec, rng, &mut s.tile, &mut s.views);
+    s
+}
+
+/// [`augment`], written into `tile_out` (`3·s·s`) and `views_out`
+/// (`4·3·s·s`), e.g. a batch's rows.
+pub fn augment_into(
+    pair: &LocationPair,
+    spec: &AugmentSpec,
+    rng: &mut impl Rng,
+    tile_out: &mut [f32],
+    views_out: &mut [f32],
+) {
     let draw = Draw::random(rng);
-    let (tile, views) = geometric(pair, &draw, spec.input_px);
-    let mut s = to_sample(&tile, &views);
+    geometric_into(pair, &draw, spec.input_px, tile_out, views_out);
     let n = (3 * spec.input_px * spec.input_px) as usize;
     if rng.random_bool(spec.erase_p) {
-        erase(&mut s.tile, spec.input_px, rng);
+        erase(tile_out, spec.input_px, rng);
     }
-    for v in s.views.chunks_mut(n) {
+    for v in views_out.chunks_mut(n) {
         if rng.random_bool(spec.erase_p) {
             erase(v, spec.input_px, rng);
         }
     }
-    s
 }

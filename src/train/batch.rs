@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::TrainError;
-use super::augment::{AugmentSpec, augment};
+use super::augment::{AugmentSpec, augment_into};
 use super::data::PairSource;
 
 /// One batch, as flat CHW floats ready for `Tensor::from_slice`.
@@ -88,24 +88,24 @@ pub fn make_batch(
         .par_iter()
         .map(|&l| source.pair(l))
         .collect::<Result<Vec<_>, _>>()?;
-    let augmented: Vec<_> = slots
-        .par_iter()
-        .enumerate()
-        .map(|(slot, &(_, _))| {
-            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[seed, slot as u64]));
-            augment(&samples[slot / k], spec, &mut rng)
-        })
-        .collect();
+    let s = spec.input_px as usize;
+    let n = 3 * s * s;
+    // Each slot writes its rows of the batch in place.
     let mut batch = Batch {
-        tiles: Vec::with_capacity(augmented.len() * augmented[0].tile.len()),
-        views: Vec::with_capacity(augmented.len() * augmented[0].views.len()),
+        tiles: vec![0.0; slots.len() * n],
+        views: vec![0.0; slots.len() * 4 * n],
         labels: slots.iter().map(|&(l, _)| l as i64).collect(),
         side: spec.input_px,
     };
-    for s in augmented {
-        batch.tiles.extend_from_slice(&s.tile);
-        batch.views.extend_from_slice(&s.views);
-    }
+    batch
+        .tiles
+        .par_chunks_mut(n)
+        .zip(batch.views.par_chunks_mut(4 * n))
+        .enumerate()
+        .for_each(|(slot, (tile, views))| {
+            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[seed, slot as u64]));
+            augment_into(&samples[slot / k], spec, &mut rng, tile, views);
+        });
     Ok(batch)
 }
 
