@@ -5,7 +5,9 @@
 //! * `fwd_bwd_ready/<preset>`: forward + backward on tensors already built;
 //! * `step_ready/<preset>`: a whole optimiser step on a batch already made;
 //! * `step_loader/<preset>`: a whole step fed by the prefetching [`Loader`]
-//!   (the real loop). It should cost at most ~1.1× `fwd_bwd_ready`.
+//!   (the real loop). It should cost at most ~1.1× `fwd_bwd_ready`;
+//! * `step_loader_1thread/<preset>`: the same with the loader on one thread
+//!   of its own rather than fanned out over the global rayon pool.
 //!
 //! `tiny` uses the paper's batch (10 × 5 at 64 px). `paper` on a CPU uses
 //! N_B = 2, K = 2 at 128 px by default (a full 10 × 5 step takes tens of
@@ -75,8 +77,17 @@ fn bench_preset(c: &mut Criterion, spec: ModelSpec, nb: usize, k: usize) {
             )
         })
         .collect();
-    let mut loader = Loader::spawn(source.clone(), plan, k, aug, 2);
+    let mut loader = Loader::spawn(source.clone(), plan.clone(), k, aug, 2);
     g.bench_function("step_loader", |b| {
+        b.iter(|| {
+            let batch = loader.next().unwrap().unwrap();
+            black_box(tr.step(&batch, 1e-5).terms)
+        })
+    });
+    drop(loader);
+    // The loader on one thread of its own instead of the global pool.
+    let mut loader = Loader::spawn_with_threads(source.clone(), plan, k, aug, 2, 1);
+    g.bench_function("step_loader_1thread", |b| {
         b.iter(|| {
             let batch = loader.next().unwrap().unwrap();
             black_box(tr.step(&batch, 1e-5).terms)

@@ -110,8 +110,8 @@ pub fn make_batch(
 }
 
 /// A background producer of batches: a thread walks the plan, builds each
-/// batch with [`make_batch`] (on the rayon pool) and blocks once `ahead`
-/// batches wait unconsumed.
+/// batch with [`make_batch`] and blocks once `ahead` batches wait
+/// unconsumed.
 #[derive(Debug)]
 pub struct Loader {
     rx: Receiver<Result<Batch, TrainError>>,
@@ -120,7 +120,7 @@ pub struct Loader {
 
 impl Loader {
     /// Starts producing the batches of `plan` (each: its locations and its
-    /// seed), with `k` augmentations per location.
+    /// seed), with `k` augmentations per location, on the global rayon pool.
     pub fn spawn(
         source: Arc<dyn PairSource>,
         plan: Vec<(Vec<usize>, u64)>,
@@ -128,10 +128,31 @@ impl Loader {
         spec: AugmentSpec,
         ahead: usize,
     ) -> Self {
+        Self::spawn_with_threads(source, plan, k, spec, ahead, 0)
+    }
+
+    /// [`Loader::spawn`] on a rayon pool of its own with `threads` threads
+    /// (0: the global pool), e.g. 1 to keep the loader off the cores
+    /// libtorch's threads use. The batches are the same either way.
+    pub fn spawn_with_threads(
+        source: Arc<dyn PairSource>,
+        plan: Vec<(Vec<usize>, u64)>,
+        k: usize,
+        spec: AugmentSpec,
+        ahead: usize,
+        threads: usize,
+    ) -> Self {
         let (tx, rx): (SyncSender<_>, _) = sync_channel(ahead.max(1));
         let handle = std::thread::spawn(move || {
+            let pool = (threads > 0)
+                .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build())
+                .and_then(Result::ok);
             for (locations, seed) in plan {
-                let b = make_batch(source.as_ref(), &locations, k, &spec, seed);
+                let make = || make_batch(source.as_ref(), &locations, k, &spec, seed);
+                let b = match &pool {
+                    Some(p) => p.install(make),
+                    None => make(),
+                };
                 let failed = b.is_err();
                 if tx.send(b).is_err() || failed {
                     return; // the consumer stopped, or we reported an error
