@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::TrainError;
-use super::augment::{AugmentSpec, augment};
+use super::augment::{AugmentSpec, augment_into};
 use super::data::PairSource;
 
 /// One batch, as flat CHW floats ready for `Tensor::from_slice`.
@@ -88,30 +88,30 @@ pub fn make_batch(
         .par_iter()
         .map(|&l| source.pair(l))
         .collect::<Result<Vec<_>, _>>()?;
-    let augmented: Vec<_> = slots
-        .par_iter()
-        .enumerate()
-        .map(|(slot, &(_, _))| {
-            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[seed, slot as u64]));
-            augment(&samples[slot / k], spec, &mut rng)
-        })
-        .collect();
+    let s = spec.input_px as usize;
+    let n = 3 * s * s;
+    // Each slot writes its rows of the batch in place.
     let mut batch = Batch {
-        tiles: Vec::with_capacity(augmented.len() * augmented[0].tile.len()),
-        views: Vec::with_capacity(augmented.len() * augmented[0].views.len()),
+        tiles: vec![0.0; slots.len() * n],
+        views: vec![0.0; slots.len() * 4 * n],
         labels: slots.iter().map(|&(l, _)| l as i64).collect(),
         side: spec.input_px,
     };
-    for s in augmented {
-        batch.tiles.extend_from_slice(&s.tile);
-        batch.views.extend_from_slice(&s.views);
-    }
+    batch
+        .tiles
+        .par_chunks_mut(n)
+        .zip(batch.views.par_chunks_mut(4 * n))
+        .enumerate()
+        .for_each(|(slot, (tile, views))| {
+            let mut rng = ChaCha8Rng::seed_from_u64(mix_seed(&[seed, slot as u64]));
+            augment_into(&samples[slot / k], spec, &mut rng, tile, views);
+        });
     Ok(batch)
 }
 
 /// A background producer of batches: a thread walks the plan, builds each
-/// batch with [`make_batch`] (on the rayon pool) and blocks once `ahead`
-/// batches wait unconsumed.
+/// batch with [`make_batch`] and blocks once `ahead` batches wait
+/// unconsumed.
 #[derive(Debug)]
 pub struct Loader {
     rx: Receiver<Result<Batch, TrainError>>,
@@ -120,7 +120,7 @@ pub struct Loader {
 
 impl Loader {
     /// Starts producing the batches of `plan` (each: its locations and its
-    /// seed), with `k` augmentations per location.
+    /// seed), with `k` augmentations per location, on the global rayon pool.
     pub fn spawn(
         source: Arc<dyn PairSource>,
         plan: Vec<(Vec<usize>, u64)>,
@@ -128,10 +128,31 @@ impl Loader {
         spec: AugmentSpec,
         ahead: usize,
     ) -> Self {
+        Self::spawn_with_threads(source, plan, k, spec, ahead, 0)
+    }
+
+    /// [`Loader::spawn`] on a rayon pool of its own with `threads` threads
+    /// (0: the global pool), e.g. 1 to keep the loader off the cores
+    /// libtorch's threads use. The batches are the same either way.
+    pub fn spawn_with_threads(
+        source: Arc<dyn PairSource>,
+        plan: Vec<(Vec<usize>, u64)>,
+        k: usize,
+        spec: AugmentSpec,
+        ahead: usize,
+        threads: usize,
+    ) -> Self {
         let (tx, rx): (SyncSender<_>, _) = sync_channel(ahead.max(1));
         let handle = std::thread::spawn(move || {
+            let pool = (threads > 0)
+                .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build())
+                .and_then(Result::ok);
             for (locations, seed) in plan {
-                let b = make_batch(source.as_ref(), &locations, k, &spec, seed);
+                let make = || make_batch(source.as_ref(), &locations, k, &spec, seed);
+                let b = match &pool {
+                    Some(p) => p.install(make),
+                    None => make(),
+                };
                 let failed = b.is_err();
                 if tx.send(b).is_err() || failed {
                     return; // the consumer stopped, or we reported an error
