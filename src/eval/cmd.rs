@@ -136,10 +136,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
 }
 
 /// A digest of what an area's evaluation depends on: every file of its
-/// golden-layout folder, the options and yah's version.
+/// golden-layout folder, the options and yah's version and sources.
 fn eval_inputs(golden: &std::path::Path, opts: &ReportOptions) -> anyhow::Result<String> {
     let mut parts = vec![
         env!("CARGO_PKG_VERSION").to_string(),
+        env!("YAH_SOURCE_DIGEST").to_string(),
         format!("{:?}", opts.turn_penalty),
     ];
     for f in files_under(golden)? {

@@ -245,16 +245,21 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
 }
 
 /// A digest of everything the descriptors depend on: the model's bytes, the
-/// tiles and views manifests (which checksum every shard), the preset and
-/// the locations embedded. `None` without shard manifests (the synthetic
-/// source), which is always embedded afresh.
+/// tiles and views manifests (which checksum every shard), the preset, the
+/// locations embedded and yah's sources (`YAH_SOURCE_DIGEST`). `None`
+/// without shard manifests (the synthetic source), which is always
+/// embedded afresh.
 fn embed_inputs(
     model: &std::path::Path,
     dataset: &std::path::Path,
     preset: &str,
     ids: &[u64],
 ) -> anyhow::Result<Option<String>> {
-    let mut parts = vec![crate::store::sha256_file(model)?, preset.to_string()];
+    let mut parts = vec![
+        crate::store::sha256_file(model)?,
+        preset.to_string(),
+        env!("YAH_SOURCE_DIGEST").to_string(),
+    ];
     for kind in ["tiles", "views"] {
         let m = crate::shards::manifest::manifest_path(dataset, kind, None);
         if !m.exists() {
