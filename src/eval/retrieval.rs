@@ -68,7 +68,7 @@ fn nearest(image: &Descriptors, map: &Descriptors, q: usize, k: usize) -> (Vec<u
     (order, rank)
 }
 
-/// Draws a `w`-pixel frame of `c` just inside `img`'s border.
+/// Draws a [`FRAME`]-pixel frame of `c` just inside `img`'s border.
 fn frame(img: &mut RgbImage, c: Rgb<u8>) {
     let (w, h) = img.dimensions();
     for y in 0..h {
