@@ -67,6 +67,7 @@ use super::search::{
     CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode, Workspace,
     cull, search_route, select_top, turn_penalty,
 };
+use super::simd::dispatch;
 
 /// How many sentinels are kept.
 const SENTINELS: usize = 64;
@@ -985,32 +986,6 @@ impl<V: Copy + Default> StampMap<V> {
 // ---------------------------------------------------------------------
 // Dense passes. Each has a portable body (`#[inline(always)]`) and, on
 // x86-64, an AVX2+FMA copy chosen at run time.
-
-/// Whether the AVX2+FMA copies can run on this CPU.
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn has_avx2() -> bool {
-    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
-}
-
-macro_rules! dispatch {
-    ($name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
-        fn $name($($arg: $ty),*) {
-            #[cfg(target_arch = "x86_64")]
-            if has_avx2() {
-                // SAFETY: the CPU supports AVX2 and FMA (checked just above),
-                // which is all `$avx` requires.
-                unsafe { $avx($($arg),*) };
-                return;
-            }
-            $body($($arg),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        fn $avx($($arg: $ty),*) {
-            $body($($arg),*)
-        }
-    };
-}
 
 dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize, dynamic: bool));
 dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, dynamic: bool));

@@ -9,11 +9,20 @@
 use super::golden::Descriptors;
 use super::search::RowBounds;
 
+/// Whether the AVX2+FMA copies can run on this CPU.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
+/// Defines `$name`, which runs `$body` (an `#[inline(always)]` portable
+/// function) through an AVX2+FMA copy `$avx` when the CPU has them. Used by
+/// this module's kernels and the bounded engine's dense passes.
 macro_rules! dispatch {
     ($name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*)) => {
         fn $name($($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
-            if super::bounded::has_avx2() {
+            if $crate::localise::simd::has_avx2() {
                 // SAFETY: the CPU supports AVX2 and FMA (checked just above),
                 // which is all `$avx` requires.
                 unsafe { $avx($($arg),*) };
@@ -28,6 +37,7 @@ macro_rules! dispatch {
         }
     };
 }
+pub(crate) use dispatch;
 
 /// Euclidean distance lower bounds from `f32` dot products:
 /// `d² = |x|² + |y|² − 2x·y`. In `f32` the dot product of `D ≤ 64` terms
