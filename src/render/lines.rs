@@ -221,6 +221,34 @@ fn pixel_range(lo: f32, hi: f32, size: usize) -> (usize, usize) {
     (x0, x1)
 }
 
+/// Calls `f(y, x0, x1)` for each row of `touched`'s field holding pixel
+/// centres `[x0, x1)` within `reach` of segment `a → b` (its capsule; the
+/// cap at `b` only with `cap_b`), and marks those pixels touched. Both
+/// fields' `segment` visit their pixels this way.
+#[inline(always)]
+fn capsule_rows(
+    touched: &mut Touched,
+    a: [f32; 2],
+    b: [f32; 2],
+    reach: f32,
+    cap_b: bool,
+    mut f: impl FnMut(usize, usize, usize),
+) {
+    let size = touched.size;
+    let (y0, y1) = row_range(a, b, reach, size);
+    let capsule = Capsule::new(a, b, reach, cap_b);
+    for y in y0..y1 {
+        let Some((lo, hi)) = capsule.chord(y as f32 + 0.5) else {
+            continue;
+        };
+        let (x0, x1) = pixel_range(lo, hi, size);
+        if x0 < x1 {
+            f(y, x0, x1);
+            touched.mark(y, x0, x1);
+        }
+    }
+}
+
 /// The rows whose centres lie within `reach` of `a → b`'s y extent.
 #[inline]
 fn row_range(a: [f32; 2], b: [f32; 2], reach: f32, size: usize) -> (usize, usize) {
@@ -264,28 +292,18 @@ impl Field {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len2 = dx * dx + dy * dy;
         let inv = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
-        let (y0, y1) = row_range(a, b, reach, size);
-        let capsule = Capsule::new(a, b, reach, cap_b);
-        for y in y0..y1 {
-            let yc = y as f32 + 0.5;
-            let Some((lo, hi)) = capsule.chord(yc) else {
-                continue;
-            };
-            let (x0, x1) = pixel_range(lo, hi, size);
-            if x0 >= x1 {
-                continue;
-            }
-            let ey = yc - a[1];
+        let d2 = &mut self.d2;
+        capsule_rows(&mut self.touched, a, b, reach, cap_b, |y, x0, x1| {
+            let ey = y as f32 + 0.5 - a[1];
             let ax = a[0] - 0.5;
-            let row = &mut self.d2[y * size + x0..y * size + x1];
+            let row = &mut d2[y * size + x0..y * size + x1];
             for (i, d) in row.iter_mut().enumerate() {
                 let ex = (x0 + i) as f32 - ax;
                 let t = ((ex * dx + ey * dy) * inv).clamp(0.0, 1.0);
                 let (qx, qy) = (ex - t * dx, ey - t * dy);
                 *d = d.min(qx * qx + qy * qy);
             }
-            self.touched.mark(y, x0, x1);
-        }
+        });
     }
 
     /// Blends `colour` over `pm` where the band of half-width `half` (pixels)
@@ -445,20 +463,11 @@ impl DashField {
         // Half a pixel beyond each end, so that neighbouring segments of a
         // line meet without a seam.
         let reach = dash.half + 0.5;
-        let (y0, y1) = row_range(a, b, reach + 0.5, size);
-        let capsule = Capsule::new(a, b, reach + 0.5, true);
-        for y in y0..y1 {
-            let yc = y as f32 + 0.5;
-            let Some((lo, hi)) = capsule.chord(yc) else {
-                continue;
-            };
-            let (x0, x1) = pixel_range(lo, hi, size);
-            if x0 >= x1 {
-                continue;
-            }
-            let ey = yc - a[1];
+        let cov = &mut self.cov;
+        capsule_rows(&mut self.touched, a, b, reach + 0.5, true, |y, x0, x1| {
+            let ey = y as f32 + 0.5 - a[1];
             let ax = a[0] - 0.5;
-            let row = &mut self.cov[y * size + x0..y * size + x1];
+            let row = &mut cov[y * size + x0..y * size + x1];
             for (i, c) in row.iter_mut().enumerate() {
                 let ex = (x0 + i) as f32 - ax;
                 let along = ex * ux + ey * uy;
@@ -475,8 +484,7 @@ impl DashField {
                 let lat = coverage(across, dash.half);
                 *c = c.max(lon * lat);
             }
-            self.touched.mark(y, x0, x1);
-        }
+        });
     }
 
     /// Blends `colour` over `pm` with the dashes' coverage.
