@@ -101,8 +101,8 @@ pub trait CostModel: Sync {
     }
 
     /// Whether a step's cost depends on the previous location too; then
-    /// steps after the first cost [`CostModel::edge_cost`] (not memoised),
-    /// and only the tree engine runs.
+    /// steps after the first cost [`CostModel::edge_cost`] (memoised per
+    /// step and edge), and only the tree engine runs.
     fn edge_costs(&self) -> bool {
         false
     }
@@ -322,6 +322,8 @@ pub struct Workspace {
     cur: Vec<u32>,
     next: Vec<u32>,
     costs: Vec<f64>,
+    /// Per-step memo of edge costs, by CSR edge index (NaN = not computed).
+    edge_memo: Vec<f64>,
     /// When set, the top candidates' paths at every length are kept in
     /// [`Workspace::tops`] (for tests and inspection; slower).
     pub record_tops: bool,
@@ -358,6 +360,7 @@ pub fn search_route(
         cur,
         next,
         costs,
+        edge_memo,
         record_tops,
         tops,
         ..
@@ -398,6 +401,11 @@ pub fn search_route(
         };
         let qbit = query.turns.get(m - 1).copied();
         let edge = cost.edge_costs();
+        if edge {
+            // Many candidates share their last edge: score each edge once.
+            edge_memo.clear();
+            edge_memo.resize(graph.edge_count(), f64::NAN);
+        }
         next.clear();
         for &c in cur.iter() {
             let ci = c as usize;
@@ -408,7 +416,15 @@ pub fn search_route(
                     continue;
                 };
                 let d = if edge {
-                    cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
+                    let e = sg.edge_start[v as usize] as usize + o;
+                    let d = edge_memo[e];
+                    if d.is_nan() {
+                        let d = cost.edge_cost(m, query.route[m - 1], query.route[m], v, s);
+                        edge_memo[e] = d;
+                        d
+                    } else {
+                        d
+                    }
                 } else {
                     memo.get(costs, s)
                 };
