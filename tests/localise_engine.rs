@@ -280,21 +280,30 @@ proptest! {
     }
 }
 
-/// The AR model's calibration recovers the autocorrelation of a synthetic
-/// residual process `r_i = ρ r_{i−1} + e_i`.
+/// The AR localiser's VAR(1) calibration recovers a known, non-diagonal
+/// transition matrix and innovation covariance of a synthetic residual
+/// process `r_i = A r_{i−1} + e_i`, and its edge cost is the Gaussian
+/// `½ eᵀ Σ_e⁻¹ e` of the innovation.
 #[test]
-fn ar_calibration_recovers_rho() {
+fn ar_calibration_recovers_the_var_model() {
     use rand::{Rng, SeedableRng};
-    use yah::localise::cost::ResidualArCost;
+    use yah::localise::search::CostModel;
+    use yah::localise::var::VarCost;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let (n, dim, rho) = (4000usize, 8usize, 0.6f64);
+    let (n, dim) = (20_000usize, 2usize);
+    let a_true = [0.6, 0.2, -0.1, 0.5];
     let mut image = Vec::with_capacity(n * dim);
     let mut map = Vec::with_capacity(n * dim);
-    let mut r = vec![0.0f64; dim];
+    let mut r = [0.0f64; 2];
     for _ in 0..n {
-        for x in r.iter_mut() {
-            *x = rho * *x + rng.random_range(-1.0..1.0);
-        }
+        // Innovations U(-1, 1) each (variance 1/3), the second correlated
+        // with the first.
+        let (u, w): (f64, f64) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let e = [u, 0.5 * u + w];
+        r = [
+            a_true[0] * r[0] + a_true[1] * r[1] + e[0],
+            a_true[2] * r[0] + a_true[3] * r[1] + e[1],
+        ];
         for &x in &r {
             let y: f64 = rng.random_range(-5.0..5.0);
             map.push(y as f32);
@@ -308,8 +317,31 @@ fn ar_calibration_recovers_rho() {
         metric: Metric::Euclidean,
     };
     let matches = vec![(0..n as u32).map(|i| (i, i)).collect::<Vec<_>>()];
-    let ar = ResidualArCost::calibrate(vec![&pair], &matches);
-    assert!((ar.rho[0] - rho).abs() < 0.05, "rho {}", ar.rho[0]);
-    // Innovation variance of U(-1, 1) is 1/3, so w = 1.5.
-    assert!((ar.weight[0] - 1.5).abs() < 0.15, "weight {}", ar.weight[0]);
+    let var = VarCost::calibrate(&[&pair], &matches);
+    for (got, want) in var.transition.iter().zip(a_true) {
+        assert!((got - want).abs() < 0.03, "A {:?}", var.transition);
+    }
+    // Σ_e = [[1/3, 1/6], [1/6, 1/4 · 1/3 + 1/3]].
+    let cov = [1.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0, 5.0 / 12.0];
+    for (got, want) in var.innovation_cov.iter().zip(cov) {
+        assert!((got - want).abs() < 0.02, "cov {:?}", var.innovation_cov);
+    }
+    // The edge cost is ½ eᵀ Σ⁻¹ e for the fitted model, e = r_v − A r_u.
+    let resid = |q: u32| {
+        let (i, m) = (pair.image.row(q as usize), pair.map.row(q as usize));
+        [f64::from(i[0] - m[0]), f64::from(i[1] - m[1])]
+    };
+    let (ru, rv) = (resid(10), resid(11));
+    let a = &var.transition;
+    let e = [
+        rv[0] - a[0] * ru[0] - a[1] * ru[1],
+        rv[1] - a[2] * ru[0] - a[3] * ru[1],
+    ];
+    let c = &var.innovation_cov;
+    let tr = (c[0] + c[3]) / 2.0 * 1e-3; // the model's relative ridge
+    let (p, q, s) = (c[0] + tr, c[1], c[3] + tr);
+    let det = p * s - q * q;
+    let want = 0.5 * (s * e[0] * e[0] - 2.0 * q * e[0] * e[1] + p * e[1] * e[1]) / det;
+    let got = var.edge_cost(1, 10, 11, 10, 11);
+    assert!((got - want).abs() < 1e-9 * want.max(1.0), "{got} vs {want}");
 }

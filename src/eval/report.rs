@@ -266,7 +266,7 @@ pub fn evaluate_area_full(
                 ..SearchConfig::default()
             };
             let t = turns.map(|_| &turns30);
-            let ar = calibrated_ar(&sg, &area, vec![s1], t, &cfg);
+            let ar = calibrated_ar(&sg, &area, &[s1], t, &cfg);
             run(
                 method_label("ar_es_s1", turns, 100.0),
                 "ours",

@@ -19,10 +19,11 @@ pub enum Method {
     /// Beyond the paper: S1 and S2 map descriptors fused (each distance
     /// divided by its mean), with the authors' search.
     Fused,
-    /// Beyond the paper: the autoregressive residual likelihood (a Gaussian
-    /// HMM whose emission depends on the previous state), self-calibrated
-    /// from the authors' own top-1 paths; `--features` picks the map
-    /// descriptors (e.g. es_s1, or es_s1+es_s2 for both scales).
+    /// Beyond the paper: the likelihood of a vector-autoregressive Gaussian
+    /// model of the image–map residuals (an HMM whose emission depends on
+    /// the previous state), self-calibrated from the authors' own top-1
+    /// paths; `--features` picks the descriptors (e.g. es_s1; pairs joined
+    /// by `+` are modelled jointly when their image descriptors differ).
     Ar,
 }
 
@@ -117,8 +118,21 @@ pub fn run(a: LocaliseArgs) -> anyhow::Result<()> {
                 pairs.iter().all(|p| p.metric == Metric::Euclidean),
                 "--method ar needs embedding (es_*) features"
             );
-            let ar = calibrated_ar(&sg, &area, pairs.iter().collect(), turns.as_ref(), &cfg);
-            log::info!("ar: rho {:?}, weight {:?}", ar.rho, ar.weight);
+            for (i, p) in pairs.iter().enumerate() {
+                if let Some(q) = pairs[..i].iter().find(|q| q.image == p.image) {
+                    anyhow::bail!(
+                        "--method ar: {} and {} have identical image descriptors, so a joint \
+                         model would score map locations by the difference of their map \
+                         descriptors alone; pass one of them (e.g. --features {})",
+                        q.name,
+                        p.name,
+                        q.name
+                    );
+                }
+            }
+            let refs: Vec<&_> = pairs.iter().collect();
+            let ar = calibrated_ar(&sg, &area, &refs, turns.as_ref(), &cfg);
+            log::info!("ar: mean residual autocorrelation {:.3}", ar.mean_rho());
             let name = format!("ar_{}", names.join("+"));
             (Box::new(ar), label(&name))
         }

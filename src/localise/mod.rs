@@ -3,7 +3,8 @@
 //! * [`golden`]: the golden folder layout (graph, routes, turns, descriptors).
 //! * [`search`]: the exact tree engine; [`bounded`]: the same search with
 //!   provably safe pruning (keep 100 %); [`brute`]: their plain reference.
-//! * [`cost`]: step-cost models (the authors' descriptors, fusion, turn-only).
+//! * [`cost`]: step-cost models (the authors' descriptors, fusion, turn-only);
+//!   [`var`]: the AR localiser's residual model.
 //! * [`results`]: ranks, accuracy curves and their CSV files.
 //! * [`simulate`]: seeded test routes for yah's own datasets.
 
@@ -17,11 +18,12 @@ pub mod results;
 pub mod search;
 pub mod simd;
 pub mod simulate;
+pub mod var;
 
 use rayon::prelude::*;
 
 use bounded::BoundedPlan;
-use cost::{DescriptorCost, ResidualArCost};
+use cost::DescriptorCost;
 use golden::{AreaGraph, FeaturePair, GoldenArea, Routes, TurnBits};
 use results::RouteRanks;
 use search::{CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route};
@@ -156,30 +158,35 @@ pub fn top1_paths(
         .collect()
 }
 
-/// The AR model of `pairs`, calibrated on pseudo-matches: the top-1 paths
-/// of the authors' search (first pair, same turn setting, full length).
-pub fn calibrated_ar<'a>(
+/// Pseudo-matches: per route, (query location, map location) along `paths`
+/// (routes whose path has another length are skipped).
+fn pseudo_matches(area: &GoldenArea, paths: &[Vec<u32>]) -> Vec<Vec<(u32, u32)>> {
+    area.routes
+        .routes
+        .iter()
+        .zip(paths)
+        .filter(|(r, p)| r.len() == p.len())
+        .map(|(r, p)| r.iter().copied().zip(p.iter().copied()).collect())
+        .collect()
+}
+
+/// The AR localiser's model of `pairs` ([`var::VarCost`]), calibrated on
+/// pseudo-matches: the top-1 paths of the authors' search (first pair, same
+/// turn setting, keep 100 %, full length). No ground truth is used.
+pub fn calibrated_ar(
     sg: &SearchGraph<'_>,
     area: &GoldenArea,
-    pairs: Vec<&'a FeaturePair>,
+    pairs: &[&FeaturePair],
     turns: Option<&TurnBits>,
     cfg: &SearchConfig,
-) -> ResidualArCost<'a> {
+) -> var::VarCost {
     let first = DescriptorCost { features: pairs[0] };
     let authors = SearchConfig {
         keep_pct: 100.0,
         ..*cfg
     };
     let paths = top1_paths(sg, &area.routes, turns, &first, &authors);
-    let matches: Vec<Vec<(u32, u32)>> = area
-        .routes
-        .routes
-        .iter()
-        .zip(&paths)
-        .filter(|(r, p)| r.len() == p.len())
-        .map(|(r, p)| r.iter().copied().zip(p.iter().copied()).collect())
-        .collect();
-    ResidualArCost::calibrate(pairs, &matches)
+    var::VarCost::calibrate(pairs, &pseudo_matches(area, &paths))
 }
 
 /// The authors' method label: `<features>[_turns<T>]_keep<P>`.

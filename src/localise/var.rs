@@ -1,0 +1,308 @@
+//! Beyond the paper: a vector-autoregressive (VAR(1)) Gaussian model of the
+//! image–map residuals along a route, over all descriptor pairs jointly.
+//!
+//! With `r_i = image[q_i] − map[v_i]` (the pairs' descriptors concatenated,
+//! dimension `D`), the model is
+//!
+//! ```text
+//! r_0 ~ N(0, Σ_r),      r_i = A r_{i−1} + e_i,   e_i ~ N(0, Σ_e)
+//! ```
+//!
+//! so a candidate path's score is `−log p(images | path)` up to a constant:
+//! `½ r_0ᵀ Σ_r⁻¹ r_0 + Σ_i ½ e_iᵀ Σ_e⁻¹ e_i` (a Gaussian HMM whose emission
+//! depends on the previous state). Consecutive residuals of a true route
+//! are strongly correlated (neighbouring tiles and panoramas look alike),
+//! so summing independent distances, as the authors do, counts the same
+//! evidence several times; this model counts only what is new at each
+//! step. The full matrices also weigh correlated descriptor dimensions
+//! once. (An earlier scalar version, one `ρ` and `σ` per pair, reached
+//! 83.0 % top-1 at 10 locations on Union Square; this one 84.4 %.)
+//!
+//! Several pairs are modelled jointly (their descriptors concatenated).
+//! That is only meaningful when their image descriptors differ: with one
+//! image branch for both scales (the authors' S1 and S2, and yah's own) the
+//! difference of the two residuals does not depend on the query at all,
+//! and the model would score map locations by it. [`VarCost::calibrate`]
+//! leaves that check to its callers; `yah localise` refuses such input.
+//!
+//! Nothing is tuned: [`VarCost::calibrate`] estimates `A`, `Σ_e`, `Σ_r` by
+//! least squares from pseudo-matches (top-1 paths of a search on the same
+//! queries), never from the ground truth.
+//!
+//! Scoring stays as cheap as a plain distance: the model is linear, so with
+//! `Σ_e⁻¹ = WᵀW` the innovation `W e_i = (W q_i − W m_v) − (WA q_{i−1} − WA m_u)`
+//! is a difference of descriptors transformed once up front.
+
+use super::golden::FeaturePair;
+use super::search::CostModel;
+
+/// Relative ridge added to the diagonal of every estimated matrix, so that
+/// few or degenerate pseudo-matches still give a well-posed model.
+const RIDGE: f64 = 1e-3;
+
+/// The VAR(1) residual model with its descriptors pre-transformed.
+pub struct VarCost {
+    /// Joint dimension `D`.
+    dim: usize,
+    /// `V q` and `V m` (rows of `D`), `Σ_r⁻¹ = VᵀV`: the first step.
+    q_first: Vec<f64>,
+    m_first: Vec<f64>,
+    /// `W q` and `W m`, `Σ_e⁻¹ = WᵀW`: the current step of an innovation.
+    q_now: Vec<f64>,
+    m_now: Vec<f64>,
+    /// `W A q` and `W A m`: the previous step's prediction.
+    q_prev: Vec<f64>,
+    m_prev: Vec<f64>,
+    /// The estimated transition matrix `A` (`D × D`, row-major).
+    pub transition: Vec<f64>,
+    /// The estimated innovation covariance `Σ_e` (`D × D`, row-major,
+    /// before the ridge).
+    pub innovation_cov: Vec<f64>,
+}
+
+/// The concatenated descriptors of `parts` (image side or map side).
+fn joint(parts: &[&FeaturePair], image: bool) -> (usize, Vec<f64>) {
+    let dim: usize = parts.iter().map(|p| p.map.dim).sum();
+    let rows = parts
+        .first()
+        .map_or(0, |p| if image { p.image.rows() } else { p.map.rows() });
+    let mut out = Vec::with_capacity(rows * dim);
+    for i in 0..rows {
+        for p in parts {
+            let d = if image { &p.image } else { &p.map };
+            out.extend(d.row(i).iter().map(|&x| f64::from(x)));
+        }
+    }
+    (dim, out)
+}
+
+/// Lower Cholesky factor of the symmetric positive definite `a` (`d × d`).
+fn cholesky(a: &[f64], d: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0; d * d];
+    for i in 0..d {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i * d + k] * l[j * d + k]).sum();
+            if i == j {
+                let v = a[i * d + i] - s;
+                if !(v > 0.0 && v.is_finite()) {
+                    return None;
+                }
+                l[i * d + i] = v.sqrt();
+            } else {
+                l[i * d + j] = (a[i * d + j] - s) / l[j * d + j];
+            }
+        }
+    }
+    Some(l)
+}
+
+/// Inverse of a lower triangular matrix (forward substitution per column).
+fn inv_lower(l: &[f64], d: usize) -> Vec<f64> {
+    let mut x = vec![0.0; d * d];
+    for c in 0..d {
+        for i in c..d {
+            let s: f64 = (c..i).map(|k| l[i * d + k] * x[k * d + c]).sum();
+            let rhs = if i == c { 1.0 } else { 0.0 };
+            x[i * d + c] = (rhs - s) / l[i * d + i];
+        }
+    }
+    x
+}
+
+/// `a · b` for `d × d` matrices.
+fn matmul(a: &[f64], b: &[f64], d: usize) -> Vec<f64> {
+    let mut c = vec![0.0; d * d];
+    for i in 0..d {
+        for k in 0..d {
+            let x = a[i * d + k];
+            for j in 0..d {
+                c[i * d + j] += x * b[k * d + j];
+            }
+        }
+    }
+    c
+}
+
+fn transpose(a: &[f64], d: usize) -> Vec<f64> {
+    (0..d * d).map(|k| a[(k % d) * d + k / d]).collect()
+}
+
+/// Adds the relative ridge to a covariance-like matrix.
+fn ridge(a: &mut [f64], d: usize) {
+    let tr: f64 = (0..d).map(|i| a[i * d + i]).sum::<f64>() / d.max(1) as f64;
+    let eps = RIDGE * tr.max(1e-12);
+    for i in 0..d {
+        a[i * d + i] += eps;
+    }
+}
+
+/// A whitening matrix `W` with `WᵀW = cov⁻¹` (the inverse Cholesky
+/// factor), or the identity scaled by the mean variance if `cov` is not
+/// positive definite even after the ridge.
+fn whitening(mut cov: Vec<f64>, d: usize) -> Vec<f64> {
+    ridge(&mut cov, d);
+    match cholesky(&cov, d) {
+        Some(l) => inv_lower(&l, d),
+        None => {
+            let tr: f64 = (0..d).map(|i| cov[i * d + i]).sum::<f64>() / d as f64;
+            let s = if tr > 0.0 { 1.0 / tr.sqrt() } else { 1.0 };
+            (0..d * d)
+                .map(|k| if k % d == k / d { s } else { 0.0 })
+                .collect()
+        }
+    }
+}
+
+/// Every row of `x` (`D` wide) multiplied by `m`: `m · x_row`.
+fn transform(m: &[f64], x: &[f64], d: usize) -> Vec<f64> {
+    let mut out = vec![0.0; x.len()];
+    for (row, o) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+        for (i, oi) in o.iter_mut().enumerate() {
+            *oi = m[i * d..(i + 1) * d]
+                .iter()
+                .zip(row)
+                .map(|(a, b)| a * b)
+                .sum();
+        }
+    }
+    out
+}
+
+impl VarCost {
+    /// Estimates the model of `parts` (Euclidean descriptor pairs of one
+    /// area) from `matches`: per route, the (query location, map location)
+    /// pairs along a path believed correct.
+    ///
+    /// `A` is the least-squares regression of `r_i` on `r_{i−1}`, `Σ_e` the
+    /// covariance of its innovations, `Σ_r` the covariance of all residuals
+    /// (each with a small relative ridge).
+    pub fn calibrate(parts: &[&FeaturePair], matches: &[Vec<(u32, u32)>]) -> VarCost {
+        let (d, img) = joint(parts, true);
+        let (_, map) = joint(parts, false);
+        let resid = |q: u32, v: u32| -> Vec<f64> {
+            let (a, b) = (&img[q as usize * d..][..d], &map[v as usize * d..][..d]);
+            a.iter().zip(b).map(|(x, y)| x - y).collect()
+        };
+        let outer_add = |acc: &mut [f64], x: &[f64], y: &[f64]| {
+            for i in 0..d {
+                for j in 0..d {
+                    acc[i * d + j] += x[i] * y[j];
+                }
+            }
+        };
+        let (mut s_aa, mut s_ba, mut s_rr) = (vec![0.0; d * d], vec![0.0; d * d], vec![0.0; d * d]);
+        let (mut pairs, mut singles) = (0usize, 0usize);
+        for m in matches {
+            let rs: Vec<Vec<f64>> = m.iter().map(|&(q, v)| resid(q, v)).collect();
+            for r in &rs {
+                outer_add(&mut s_rr, r, r);
+                singles += 1;
+            }
+            for w in rs.windows(2) {
+                outer_add(&mut s_aa, &w[0], &w[0]);
+                outer_add(&mut s_ba, &w[1], &w[0]);
+                pairs += 1;
+            }
+        }
+        let identity: Vec<f64> = (0..d * d)
+            .map(|k| if k % d == k / d { 1.0 } else { 0.0 })
+            .collect();
+        // A = S_ba S_aa⁻¹ (S_aa⁻¹ = L⁻ᵀ L⁻¹); no pairs: no dynamics.
+        let a = if pairs > 0 {
+            let mut s = s_aa.clone();
+            ridge(&mut s, d);
+            match cholesky(&s, d) {
+                Some(l) => {
+                    let li = inv_lower(&l, d);
+                    matmul(&s_ba, &matmul(&transpose(&li, d), &li, d), d)
+                }
+                None => vec![0.0; d * d],
+            }
+        } else {
+            vec![0.0; d * d]
+        };
+        // Σ_e from the innovations e = b − A a, summed directly over the
+        // pairs (clearer than expanding S_bb − A S_ab − …).
+        let mut s_ee = vec![0.0; d * d];
+        for m in matches {
+            let rs: Vec<Vec<f64>> = m.iter().map(|&(q, v)| resid(q, v)).collect();
+            for w in rs.windows(2) {
+                let pred = transform(&a, &w[0], d);
+                let e: Vec<f64> = w[1].iter().zip(&pred).map(|(x, p)| x - p).collect();
+                outer_add(&mut s_ee, &e, &e);
+            }
+        }
+        let scale = |s: &mut Vec<f64>, n: usize| {
+            if n > 0 {
+                s.iter_mut().for_each(|x| *x /= n as f64);
+            }
+        };
+        scale(&mut s_ee, pairs);
+        scale(&mut s_rr, singles);
+        let (cov_e, cov_r) = if pairs == 0 {
+            (identity.clone(), identity)
+        } else {
+            (s_ee, s_rr)
+        };
+        // ½|W e|² = ½ eᵀΣ⁻¹e: fold the ½ into the transforms.
+        let half = std::f64::consts::FRAC_1_SQRT_2;
+        let w: Vec<f64> = whitening(cov_e.clone(), d)
+            .iter()
+            .map(|x| x * half)
+            .collect();
+        let v: Vec<f64> = whitening(cov_r, d).iter().map(|x| x * half).collect();
+        let wa = matmul(&w, &a, d);
+        VarCost {
+            dim: d,
+            q_first: transform(&v, &img, d),
+            m_first: transform(&v, &map, d),
+            q_now: transform(&w, &img, d),
+            m_now: transform(&w, &map, d),
+            q_prev: transform(&wa, &img, d),
+            m_prev: transform(&wa, &map, d),
+            transition: a,
+            innovation_cov: cov_e,
+        }
+    }
+
+    /// The mean of `A`'s diagonal: the residuals' mean autocorrelation
+    /// from one location to the next (for logs and reports).
+    pub fn mean_rho(&self) -> f64 {
+        let d = self.dim;
+        (0..d).map(|i| self.transition[i * d + i]).sum::<f64>() / d.max(1) as f64
+    }
+
+    fn row(x: &[f64], i: u32, d: usize) -> &[f64] {
+        &x[i as usize * d..(i as usize + 1) * d]
+    }
+}
+
+impl CostModel for VarCost {
+    fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
+        let d = self.dim;
+        let (a, b) = (
+            Self::row(&self.q_first, q, d),
+            Self::row(&self.m_first, v, d),
+        );
+        a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+    }
+
+    fn edge_costs(&self) -> bool {
+        true
+    }
+
+    fn edge_cost(&self, _step: usize, q_prev: u32, q: u32, u: u32, v: u32) -> f64 {
+        let d = self.dim;
+        let (qn, mn) = (Self::row(&self.q_now, q, d), Self::row(&self.m_now, v, d));
+        let (qp, mp) = (
+            Self::row(&self.q_prev, q_prev, d),
+            Self::row(&self.m_prev, u, d),
+        );
+        let mut s = 0.0;
+        for k in 0..d {
+            let e = (qn[k] - mn[k]) - (qp[k] - mp[k]);
+            s += e * e;
+        }
+        s
+    }
+}
