@@ -5,7 +5,9 @@
 //! * `fwd_bwd_ready/<preset>`: forward + backward on tensors already built;
 //! * `step_ready/<preset>`: a whole optimiser step on a batch already made;
 //! * `step_loader/<preset>`: a whole step fed by the prefetching [`Loader`]
-//!   (the real loop). It should cost at most ~1.1× `fwd_bwd_ready`;
+//!   (the real loop). It should cost at most ~1.1× `fwd_bwd_ready`
+//!   (`benches/loader_overhead.rs` measures that ratio in interleaved
+//!   rounds, which this machine's drift between benches cannot blur);
 //! * `step_loader_1thread/<preset>`: the same with the loader on one thread
 //!   of its own rather than fanned out over the global rayon pool.
 //!
