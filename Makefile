@@ -7,6 +7,13 @@ PYTHON ?= python3
 CARGO ?= cargo
 YAH_SHARED ?= $(abspath ../shared)
 export YAH_SHARED
+# libgomp's threads spin while they wait by default; when the cores are
+# shared (2 CI cores, a loader, other jobs) the spinning starves the very
+# threads it waits for, and a tiny training step measured 157 ms to 2.6 s
+# (benches/loader_overhead.rs under load) instead of 0.29-0.40 s with
+# PASSIVE. Cargo commands get the same default from .cargo/config.toml.
+OMP_WAIT_POLICY ?= PASSIVE
+export OMP_WAIT_POLICY
 # The dev profile optimises every dependency fully (Cargo.toml), so the demo
 # and the tests share one build instead of compiling libtorch's bindings twice.
 YAH := target/debug/yah
