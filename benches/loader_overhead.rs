@@ -22,28 +22,20 @@
 //! paper preset's batch on a CPU, default 2 × 2 as in `benches/train.rs`),
 //! `YAH_BENCH_DEVICE` (default `cpu`).
 
+mod common;
+
 use std::hint::black_box;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use yah::train::augment::AugmentSpec;
 use yah::train::batch::{Loader, make_batch};
 use yah::train::model::ModelSpec;
-use yah::train::synthetic::SyntheticSource;
 use yah::train::trainer::batch_tensors;
-use yah::train::{PairSource, TrainConfig, Trainer, parse_device};
+use yah::train::{TrainConfig, Trainer, parse_device};
 
 /// Batches the loader may hold while the consumer is busy: the channel's
 /// `ahead` plus the one its producer thread blocks on.
 const AHEAD: usize = 2;
 const BUFFERED: usize = AHEAD + 1;
-
-fn env_usize(name: &str, default: usize) -> usize {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -68,11 +60,7 @@ fn run_preset(spec: ModelSpec, nb: usize, k: usize, reps: usize, rounds: usize) 
     let device =
         parse_device(&std::env::var("YAH_BENCH_DEVICE").unwrap_or("cpu".into())).expect("device");
     let name = spec.name.clone();
-    let source: Arc<dyn PairSource> = Arc::new(SyntheticSource::new(200, 1, 256, 128));
-    let aug = AugmentSpec {
-        input_px: spec.input_px as u32,
-        erase_p: 0.75,
-    };
+    let (source, aug) = common::source_and_augment(&spec);
     let locs: Vec<usize> = (0..nb).collect();
     let cfg = TrainConfig::default();
     let mut tr = Trainer::new(spec, &cfg, 1, device);
@@ -82,12 +70,7 @@ fn run_preset(spec: ModelSpec, nb: usize, k: usize, reps: usize, rounds: usize) 
     let data = mean_secs(3, || {
         black_box(make_batch(source.as_ref(), &locs, k, &aug, 2).expect("batch"));
     });
-    let plan: Vec<(Vec<usize>, u64)> = (0..1_000_000u64)
-        .map(|i| {
-            let start = (i as usize * nb) % 200;
-            ((start..start + nb).map(|x| x % 200).collect(), i)
-        })
-        .collect();
+    let plan = common::plan(nb, 1_000_000);
     let mut loader = Loader::spawn(source, plan, k, aug, AHEAD);
     // Warm-up: allocator, libtorch's kernels and thread pool.
     for _ in 0..2 {
@@ -147,14 +130,14 @@ fn run_preset(spec: ModelSpec, nb: usize, k: usize, reps: usize, rounds: usize) 
 
 fn main() {
     // `cargo bench` passes `--bench` (and filters); this bench has none.
-    let rounds = env_usize("YAH_OVERHEAD_ROUNDS", 5);
+    let rounds = common::env_usize("YAH_OVERHEAD_ROUNDS", 5);
     let presets = std::env::var("YAH_OVERHEAD_PRESETS").unwrap_or("tiny,paper".into());
     for p in presets.split(',') {
         match p.trim() {
             "tiny" => run_preset(ModelSpec::tiny(), 10, 5, 10, rounds),
             "paper" => {
-                let nb = env_usize("YAH_BENCH_PAPER_NB", 2);
-                let k = env_usize("YAH_BENCH_PAPER_K", 2);
+                let nb = common::env_usize("YAH_BENCH_PAPER_NB", 2);
+                let k = common::env_usize("YAH_BENCH_PAPER_K", 2);
                 run_preset(ModelSpec::paper(), nb, k, 4, rounds);
             }
             other => eprintln!("loader_overhead: unknown preset {other:?} (tiny, paper)"),

@@ -16,34 +16,22 @@
 //! seconds on 2 cores); set YAH_BENCH_PAPER_NB / YAH_BENCH_PAPER_K to change
 //! it (e.g. 10 and 5 on a GPU, with YAH_BENCH_DEVICE=cuda).
 
+mod common;
+
 use std::hint::black_box;
-use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use yah::train::augment::AugmentSpec;
 use yah::train::batch::{Loader, make_batch};
 use yah::train::model::ModelSpec;
-use yah::train::synthetic::SyntheticSource;
 use yah::train::trainer::batch_tensors;
-use yah::train::{PairSource, TrainConfig, Trainer, parse_device};
-
-fn env_usize(name: &str, default: usize) -> usize {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+use yah::train::{TrainConfig, Trainer, parse_device};
 
 fn bench_preset(c: &mut Criterion, spec: ModelSpec, nb: usize, k: usize) {
     let device =
         parse_device(&std::env::var("YAH_BENCH_DEVICE").unwrap_or("cpu".into())).expect("device");
     let name = spec.name.clone();
-    let source: Arc<dyn PairSource> = Arc::new(SyntheticSource::new(200, 1, 256, 128));
-    let aug = AugmentSpec {
-        input_px: spec.input_px as u32,
-        erase_p: 0.75,
-    };
+    let (source, aug) = common::source_and_augment(&spec);
     let locs: Vec<usize> = (0..nb).collect();
     let samples = (nb * k) as u64;
     let mut g = c.benchmark_group(format!("train_{name}_{nb}x{k}"));
@@ -68,17 +56,7 @@ fn bench_preset(c: &mut Criterion, spec: ModelSpec, nb: usize, k: usize) {
     g.bench_function("step_ready", |b| {
         b.iter(|| black_box(tr.step(&batch, 1e-5).terms))
     });
-    let plan: Vec<(Vec<usize>, u64)> = (0..100_000u64)
-        .map(|i| {
-            (
-                ((i as usize * nb) % 200..)
-                    .take(nb)
-                    .map(|x| x % 200)
-                    .collect(),
-                i,
-            )
-        })
-        .collect();
+    let plan = common::plan(nb, 100_000);
     let mut loader = Loader::spawn(source.clone(), plan.clone(), k, aug, 2);
     g.bench_function("step_loader", |b| {
         b.iter(|| {
@@ -100,8 +78,8 @@ fn bench_preset(c: &mut Criterion, spec: ModelSpec, nb: usize, k: usize) {
 
 fn benches(c: &mut Criterion) {
     bench_preset(c, ModelSpec::tiny(), 10, 5);
-    let nb = env_usize("YAH_BENCH_PAPER_NB", 2);
-    let k = env_usize("YAH_BENCH_PAPER_K", 2);
+    let nb = common::env_usize("YAH_BENCH_PAPER_NB", 2);
+    let k = common::env_usize("YAH_BENCH_PAPER_K", 2);
     bench_preset(c, ModelSpec::paper(), nb, k);
 }
 
