@@ -43,6 +43,7 @@
 pub mod raster;
 pub mod render;
 pub mod scene;
+mod shade;
 
 pub use render::{Camera, Look, render_panorama};
 pub use scene::{Ground, Scene, SceneRandomness, Solid, SolidKind};

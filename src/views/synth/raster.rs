@@ -21,12 +21,25 @@ impl Grid {
     /// The cell index of a frame point, or `None` outside the grid.
     #[inline]
     pub fn index(&self, p: [f64; 2]) -> Option<usize> {
-        let cx = ((p[0] - self.origin[0]) / self.cell_m).floor();
-        let cy = ((p[1] - self.origin[1]) / self.cell_m).floor();
-        if cx < 0.0 || cy < 0.0 || cx >= self.nx as f64 || cy >= self.ny as f64 {
+        self.index_cells([
+            (p[0] - self.origin[0]) / self.cell_m,
+            (p[1] - self.origin[1]) / self.cell_m,
+        ])
+    }
+
+    /// The cell index of a point given in cells from the origin, or `None`
+    /// outside the grid.
+    #[inline]
+    pub fn index_cells(&self, [fx, fy]: [f64; 2]) -> Option<usize> {
+        // Truncation is floor for the non-negative values that remain (and
+        // is no libm call, unlike `floor` on baseline x86-64: the renderer
+        // looks up a cell per ground pixel). `as` saturates, so the bounds
+        // test below also rejects the huge.
+        if !(fx >= 0.0 && fy >= 0.0) {
             return None;
         }
-        Some(cy as usize * self.nx + cx as usize)
+        let (cx, cy) = (fx as usize, fy as usize);
+        (cx < self.nx && cy < self.ny).then(|| cy * self.nx + cx)
     }
 
     /// Number of cells.

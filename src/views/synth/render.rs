@@ -5,7 +5,8 @@
 use image::RgbImage;
 use rand::Rng;
 
-use super::scene::{Ground, Scene, SolidKind};
+use super::scene::{Ground, Scene, Solid, SolidKind};
+use super::shade::{Shading, fract_floor, haze_k, wave};
 use crate::views::random::standard_normal;
 
 /// The per-panorama look: lighting, colour jitter and sensor noise.
@@ -89,23 +90,62 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
     let mut img = vec![0u8; w * h * 3];
     let mut col = vec![[0.0f64; 3]; h];
     let mut filled = vec![false; h];
-    for c in 0..w {
-        let az = camera.heading_deg + ((c as f64 + 0.5) / w as f64 * 360.0 - 180.0);
-        let (s, co) = az.to_radians().sin_cos();
-        let dir = [s, co];
-        filled.iter_mut().for_each(|f| *f = false);
-        cast_column(scene, camera, dir, &tan_row, &shade, &mut col, &mut filled);
-        fill_open_rows(scene, camera, dir, &open, &shade, &mut col, &filled);
-        for (r, rgb) in col.iter().enumerate() {
-            let o = (r * w + c) * 3;
-            let n = shade.noise(r * w + c);
-            for k in 0..3 {
-                img[o + k] = (rgb[k] * gain[k] + n).clamp(0.0, 255.0) as u8;
+    // Columns are rendered into this column-major tile and copied out a
+    // row at a time: written straight down the row-major image, a column's
+    // pixels (1536 bytes apart at 512 px) fell in 8 of L1's 64 sets, and
+    // the cache misses were a fifth of the render time.
+    let mut tile = vec![[0u8; 3]; TILE_COLS * h];
+    for c0 in (0..w).step_by(TILE_COLS) {
+        let cols = TILE_COLS.min(w - c0);
+        for (j, out) in tile.chunks_exact_mut(h).take(cols).enumerate() {
+            let c = c0 + j;
+            let az = camera.heading_deg + ((c as f64 + 0.5) / w as f64 * 360.0 - 180.0);
+            let (s, co) = az.to_radians().sin_cos();
+            let dir = [s, co];
+            // The camera and the ray in cells, for the ground lookups.
+            let g = &scene.grid;
+            let cam_cells = [0, 1].map(|k| (camera.xy[k] - g.origin[k]) / g.cell_m);
+            let dir_cells = dir.map(|d| d / g.cell_m);
+            filled.fill(false);
+            cast_column(scene, camera, dir, &tan_row, &shade, &mut col, &mut filled);
+            // The rows no solid covers show the ground or the sky; one pass
+            // fills them and writes the column out.
+            for (r, ((row, &hit), px)) in open.iter().zip(&filled).zip(out.iter_mut()).enumerate() {
+                let rgb = if hit {
+                    col[r]
+                } else {
+                    match *row {
+                        OpenRow::Sky(c) => c,
+                        OpenRow::Ground { t, keep, add } => {
+                            let p = [camera.xy[0] + dir[0] * t, camera.xy[1] + dir[1] * t];
+                            let cell = g.index_cells([
+                                cam_cells[0] + dir_cells[0] * t,
+                                cam_cells[1] + dir_cells[1] * t,
+                            ]);
+                            let ground =
+                                cell.map_or(Ground::Other, |i| Ground::from_u8(scene.ground[i]));
+                            let k = ground_colour(ground, p);
+                            std::array::from_fn(|i| k[i] * keep + add[i])
+                        }
+                    }
+                };
+                let n = shade.noise(r * w + c);
+                // `as` saturates to 0..=255: no clamp needed.
+                *px = std::array::from_fn(|k| (rgb[k] * gain[k] + n) as u8);
+            }
+        }
+        for (r, line) in img.chunks_exact_mut(w * 3).enumerate() {
+            let dst = &mut line[c0 * 3..(c0 + cols) * 3];
+            for (j, px) in dst.chunks_exact_mut(3).enumerate() {
+                px.copy_from_slice(&tile[j * h + r]);
             }
         }
     }
     RgbImage::from_raw(width, h as u32, img).expect("sized buffer")
 }
+
+/// Columns rendered per tile (see `render_panorama`).
+const TILE_COLS: usize = 16;
 
 /// What a row shows where no solid covers it. It is the same in every
 /// column (the sky at the row's elevation, or the ground at the row's
@@ -114,8 +154,9 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
 enum OpenRow {
     /// Sky (or the haze beyond the range) of this colour.
     Sky([f64; 3]),
-    /// Ground `t` metres away, blended `haze` of the way to the horizon.
-    Ground { t: f64, haze: f64 },
+    /// Ground `t` metres away: its colour times `keep` (light and the share
+    /// not hazed), plus `add` (the haze).
+    Ground { t: f64, keep: f64, add: [f64; 3] },
 }
 
 fn open_rows(cam: &Camera, tan_row: &[f64], shade: &Shading) -> Vec<OpenRow> {
@@ -129,96 +170,15 @@ fn open_rows(cam: &Camera, tan_row: &[f64], shade: &Shading) -> Vec<OpenRow> {
             if t > cam.max_range_m {
                 OpenRow::Sky(shade.sky[0])
             } else {
+                let k = haze_k(t, cam.max_range_m);
                 OpenRow::Ground {
                     t,
-                    haze: haze_k(t, cam.max_range_m),
+                    keep: shade.flat() * (1.0 - k),
+                    add: shade.sky[0].map(|v| v * k),
                 }
             }
         })
         .collect()
-}
-
-/// The share of horizon haze at distance `t` of `max`.
-fn haze_k(t: f64, max: f64) -> f64 {
-    (t / max).clamp(0.0, 1.0).powi(2) * 0.75
-}
-
-/// A smooth periodic wave like sin(x), within 0.06 of it, for textures: it
-/// costs a few multiplications where libm's sin was a quarter of the
-/// renderer's time (one or two per ground pixel).
-fn wave(x: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let x = x - TAU * (x / TAU).round();
-    let y = 4.0 / PI * x - 4.0 / (PI * PI) * x * x.abs();
-    // One refinement step of the parabola (max error 0.001).
-    0.225 * (y * y.abs() - y) + y
-}
-
-/// Precomputed lighting terms of one look.
-struct Shading {
-    sun: [f64; 2],
-    sun_el_sin: f64,
-    sun_el_cos: f64,
-    ambient: f64,
-    sky: [[f64; 3]; 2],
-    noise: f64,
-    noise_seed: u64,
-}
-
-impl Shading {
-    fn new(l: &Look) -> Shading {
-        let (s, c) = l.sun_azimuth_deg.to_radians().sin_cos();
-        let (es, ec) = l.sun_elevation_deg.to_radians().sin_cos();
-        Shading {
-            sun: [s, c],
-            sun_el_sin: es,
-            sun_el_cos: ec,
-            ambient: l.ambient,
-            sky: l.sky,
-            noise: l.noise,
-            noise_seed: l.noise_seed,
-        }
-    }
-
-    /// Brightness of a vertical face with horizontal normal `n`.
-    fn wall(&self, n: [f64; 2]) -> f64 {
-        let lambert = (n[0] * self.sun[0] + n[1] * self.sun[1]).max(0.0) * self.sun_el_cos;
-        self.ambient + (1.0 - self.ambient) * (0.25 + 0.75 * lambert)
-    }
-
-    /// Brightness of a horizontal surface.
-    fn flat(&self) -> f64 {
-        self.ambient + (1.0 - self.ambient) * self.sun_el_sin
-    }
-
-    /// The sky at elevation `tan_e` (≥ 0).
-    fn sky(&self, tan_e: f64) -> [f64; 3] {
-        let t = (tan_e.atan() / std::f64::consts::FRAC_PI_2)
-            .clamp(0.0, 1.0)
-            .sqrt();
-        std::array::from_fn(|k| self.sky[0][k] * (1.0 - t) + self.sky[1][k] * t)
-    }
-
-    /// Uniform noise in ±`noise` for pixel `i`, from a hash (no state).
-    fn noise(&self, i: usize) -> f64 {
-        if self.noise == 0.0 {
-            return 0.0;
-        }
-        let mut z = (i as u64 ^ self.noise_seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 29)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z ^= z >> 32;
-        ((z & 0xFFFF) as f64 / 65535.0 * 2.0 - 1.0) * self.noise
-    }
-
-    /// Blends `c` towards the horizon haze with distance.
-    fn haze(&self, c: [f64; 3], t: f64, max: f64) -> [f64; 3] {
-        self.blend(c, haze_k(t, max))
-    }
-
-    /// Blends `c` a share `k` of the way to the horizon haze.
-    fn blend(&self, c: [f64; 3], k: f64) -> [f64; 3] {
-        std::array::from_fn(|i| c[i] * (1.0 - k) + self.sky[0][i] * k)
-    }
 }
 
 /// Rows `[first, last]` whose tan(elevation) lies in `[lo, hi]`.
@@ -262,6 +222,9 @@ fn cast_column(
         next(p[1], cy, step[1]) * inv[1],
     ];
     let max_cells = cam.max_range_m / g.cell_m;
+    // How far above the eye the tallest solid reaches (0 if none does): at
+    // distance d nothing rises above tan(elevation) = reach / d.
+    let reach = (scene.max_top_m as f64 - cam.height_m).max(0.0);
     // Rows at and below `occluded` are hidden by ground-standing solids.
     let mut occluded = tan_row.len();
     let mut t_in = 0.0;
@@ -270,17 +233,34 @@ fn cast_column(
     while t_in < max_cells && occluded > 0 {
         let axis = if t_max[0] < t_max[1] { 0 } else { 1 };
         let t_out = t_max[axis];
-        if cx >= 0 && cy >= 0 && (cx as usize) < g.nx && (cy as usize) < g.ny && t_in > 0.0 {
+        // A negative cell index is huge as `u64`: one test per axis.
+        if t_in > 0.0 && (cx as u64) < g.nx as u64 && (cy as u64) < g.ny as u64 {
             let id = scene.solid_at[cy as usize * g.nx + cx as usize];
             if id != 0 {
                 let s = &scene.solids[id as usize - 1];
                 let (near, far) = (t_in * g.cell_m, t_out * g.cell_m);
+                // The lowest row still open to farther solids.
+                let lowest_open = tan_row[occluded - 1];
+                if reach < lowest_open * near {
+                    // Nothing from here on can reach up into an open row.
+                    break;
+                }
                 let (lo, hi) = (
                     s.base_m as f64 - cam.height_m,
                     s.top_m as f64 - cam.height_m,
                 );
-                let (bot, top) = ((lo / near).min(lo / far), (hi / near).max(hi / far));
-                if let Some((r0, r1)) = rows_between(tan_row, bot, top) {
+                // The solid's top is seen at tan(elevation) hi / near if it
+                // is above the eye, else hi / far. Most solid cells (the
+                // inside of a building, anything behind one) end below
+                // every open row: a product tells, and only the rest divide.
+                let top_at = if hi >= 0.0 { near } else { far };
+                if hi >= lowest_open * top_at
+                    && let Some((r0, r1)) = rows_between(
+                        &tan_row[..occluded],
+                        (lo / near).min(lo / far),
+                        (hi / near).max(hi / far),
+                    )
+                {
                     // A new solid is entered through a face; inside one, the
                     // ray only sees its top (or underside).
                     let face = id != last_solid;
@@ -291,30 +271,18 @@ fn cast_column(
                     };
                     let hit = [cam.xy[0] + dir[0] * near, cam.xy[1] + dir[1] * near];
                     let along = if entered_axis == 0 { hit[1] } else { hit[0] };
-                    let r1 = r1.min(occluded.saturating_sub(1));
+                    let surf = Surface::new(s, along, normal, near, cam.max_range_m, shade);
                     for r in r0..=r1 {
                         if filled[r] {
                             continue;
                         }
-                        let tr = tan_row[r];
-                        let on_face = face && tr * near >= lo && tr * near <= hi;
-                        let c = surface_colour(
-                            s.kind,
-                            s.colour,
-                            on_face,
-                            tr * near + cam.height_m,
-                            along,
-                        );
-                        let b = if on_face {
-                            shade.wall(normal)
-                        } else {
-                            shade.flat()
-                        };
-                        col[r] = shade.haze(c.map(|v| v * b), near, cam.max_range_m);
+                        let z = tan_row[r] * near;
+                        let on_face = face && z >= lo && z <= hi;
+                        col[r] = surf.colour(on_face, z + cam.height_m);
                         filled[r] = true;
                     }
                     if s.base_m == 0.0 {
-                        occluded = occluded.min(r0);
+                        occluded = r0;
                     }
                 }
             }
@@ -331,61 +299,81 @@ fn cast_column(
     }
 }
 
-/// The colour of a solid's surface at height `z` (on a face) and horizontal
-/// position `along` the face: windows on facades, darker tops and roofs.
-fn surface_colour(kind: SolidKind, base: [u8; 3], on_face: bool, z: f64, along: f64) -> [f64; 3] {
-    let c = base.map(|v| v as f64);
-    match kind {
-        SolidKind::Building if on_face => {
-            let (fz, fa) = ((z / 3.0).fract(), (along / 2.6).rem_euclid(1.0));
-            if z > 0.8 && (0.35..0.8).contains(&fz) && (0.25..0.75).contains(&fa) {
-                [70.0, 85.0, 100.0]
-            } else if fz < 0.08 {
-                c.map(|v| v * 0.85)
-            } else {
-                c
-            }
-        }
-        SolidKind::Building => c.map(|v| v * 0.6),
-        SolidKind::Canopy => {
-            // Dapple the leaves so canopies read as foliage, not boxes.
-            let k = 0.85 + 0.3 * (wave(z * 2.1 + along * 1.7) * 0.5 + 0.5);
-            c.map(|v| v * k)
-        }
-        SolidKind::Trunk => c,
-        SolidKind::Vehicle if on_face && z < 0.5 => [25.0, 25.0, 25.0],
-        SolidKind::Vehicle if on_face && z > 1.0 => [60.0, 70.0, 80.0],
-        SolidKind::Vehicle => c,
-    }
+/// One solid where a ray meets it: what of its colouring is the same in
+/// every row (the lighting, the haze, where along the face it is hit).
+struct Surface {
+    kind: SolidKind,
+    colour: [f64; 3],
+    /// Whether this column of the facade passes through windows.
+    window_column: bool,
+    /// The canopy dapple's phase along the face.
+    dapple: f64,
+    /// Light times the share not hazed, of a face and of a top.
+    keep_face: f64,
+    keep_top: f64,
+    /// The haze added.
+    add: [f64; 3],
 }
 
-/// The ground and sky in the rows no solid covers.
-fn fill_open_rows(
-    scene: &Scene,
-    cam: &Camera,
-    dir: [f64; 2],
-    open: &[OpenRow],
-    shade: &Shading,
-    col: &mut [[f64; 3]],
-    filled: &[bool],
-) {
-    let flat = shade.flat();
-    for (r, row) in open.iter().enumerate() {
-        if filled[r] {
-            continue;
+impl Surface {
+    fn new(
+        s: &Solid,
+        along: f64,
+        normal: [f64; 2],
+        near: f64,
+        max: f64,
+        shade: &Shading,
+    ) -> Surface {
+        let k = haze_k(near, max);
+        Surface {
+            kind: s.kind,
+            colour: s.colour.map(|v| v as f64),
+            window_column: (0.25..0.75).contains(&fract_floor(along / 2.6)),
+            dapple: along * 1.7,
+            keep_face: shade.wall(normal) * (1.0 - k),
+            keep_top: shade.flat() * (1.0 - k),
+            add: shade.sky[0].map(|v| v * k),
         }
-        col[r] = match *row {
-            OpenRow::Sky(c) => c,
-            OpenRow::Ground { t, haze } => {
-                let p = [cam.xy[0] + dir[0] * t, cam.xy[1] + dir[1] * t];
-                let g = scene.ground_at(p);
-                shade.blend(ground_colour(g, p).map(|v| v * flat), haze)
+    }
+
+    /// The colour at height `z` on a face (`on_face`) or on the top:
+    /// windows on facades, darker tops and roofs, dappled leaves.
+    #[inline]
+    fn colour(&self, on_face: bool, z: f64) -> [f64; 3] {
+        let c = self.colour;
+        let base = match self.kind {
+            SolidKind::Building if on_face => {
+                let fz = fract_floor(z / 3.0);
+                if z > 0.8 && (0.35..0.8).contains(&fz) && self.window_column {
+                    [70.0, 85.0, 100.0]
+                } else if fz < 0.08 {
+                    c.map(|v| v * 0.85)
+                } else {
+                    c
+                }
             }
+            SolidKind::Building => c.map(|v| v * 0.6),
+            SolidKind::Canopy => {
+                // Dapple the leaves so canopies read as foliage, not boxes.
+                let k = 0.85 + 0.3 * (wave(z * 2.1 + self.dapple) * 0.5 + 0.5);
+                c.map(|v| v * k)
+            }
+            SolidKind::Trunk => c,
+            SolidKind::Vehicle if on_face && z < 0.5 => [25.0, 25.0, 25.0],
+            SolidKind::Vehicle if on_face && z > 1.0 => [60.0, 70.0, 80.0],
+            SolidKind::Vehicle => c,
         };
+        let keep = if on_face {
+            self.keep_face
+        } else {
+            self.keep_top
+        };
+        std::array::from_fn(|i| base[i] * keep + self.add[i])
     }
 }
 
-/// Ground colours, with a faint texture so that distance reads.
+/// Ground colours (unlit), with a faint texture so that distance reads.
+#[inline]
 fn ground_colour(g: Ground, p: [f64; 2]) -> [f64; 3] {
     let base = match g {
         Ground::Road => [78.0, 78.0, 84.0],
@@ -396,17 +384,4 @@ fn ground_colour(g: Ground, p: [f64; 2]) -> [f64; 3] {
     };
     let k = 0.94 + 0.06 * (wave(p[0] * 1.3) * wave(p[1] * 1.7));
     base.map(|v| v * k)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::wave;
-
-    #[test]
-    fn wave_follows_sine() {
-        for i in -2000..2000 {
-            let x = i as f64 * 0.01;
-            assert!((wave(x) - x.sin()).abs() < 2e-3, "x = {x}");
-        }
-    }
 }

@@ -110,6 +110,9 @@ pub struct Scene {
     pub solid_at: Vec<u32>,
     /// The solids.
     pub solids: Vec<Solid>,
+    /// Top of the tallest solid, metres (0 with none): the ray caster stops
+    /// a ray once nothing farther can rise above what it has already hit.
+    pub max_top_m: f32,
 }
 
 /// Most cells a scene grid may have; coarser cells beyond (≈ 256 MB).
@@ -136,6 +139,7 @@ impl Scene {
             ground: vec![Ground::Other as u8; grid.len()],
             solid_at: vec![0; grid.len()],
             solids: Vec::new(),
+            max_top_m: 0.0,
         };
         let mut tree_sites: Vec<[f64; 2]> = extract.trees.iter().map(|t| t.xy).collect();
         s.paint_areas(extract, seed, &mut tree_sites);
@@ -145,6 +149,7 @@ impl Scene {
             s.place_tree(p, seed, k as u64);
         }
         s.place_vehicles(extract, seed, randomness);
+        s.max_top_m = s.solids.iter().map(|b| b.top_m).fold(0.0, f32::max);
         s
     }
 
