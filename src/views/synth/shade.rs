@@ -51,9 +51,10 @@ static WAVE: [f32; WAVE_N] = {
 pub(super) fn wave(x: f64) -> f64 {
     // The offset, a multiple of the period in table steps, makes the index
     // positive (for |x| < 10⁹ rad, metres times a few), so that truncation
-    // is floor and the mask is the remainder.
+    // is floor and the mask is the remainder. (Cast via i64: x86-64 has a
+    // single instruction for f64 → i64, none for f64 → u64.)
     const OFFSET: f64 = (1u64 << 40) as f64;
-    let i = (x * (WAVE_N as f64 / TAU) + OFFSET) as u64 as usize;
+    let i = (x * (WAVE_N as f64 / TAU) + OFFSET) as i64 as usize;
     WAVE[i & (WAVE_N - 1)] as f64
 }
 
