@@ -40,6 +40,7 @@
 //! 128 px view of 100° needs ≈ 0.93 panorama px per degree at its centre,
 //! and 512 px gives 1.42.
 
+mod march;
 pub mod raster;
 pub mod render;
 pub mod scene;

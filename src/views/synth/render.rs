@@ -5,6 +5,7 @@
 use image::RgbImage;
 use rand::Rng;
 
+use super::march::{Dda, reach_ahead};
 use super::scene::{Ground, Scene, Solid, SolidKind};
 use super::shade::{Shading, fract_floor, haze_k, wave};
 use crate::views::random::standard_normal;
@@ -90,55 +91,46 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
     let mut img = vec![0u8; w * h * 3];
     let mut col = vec![[0.0f64; 3]; h];
     let mut filled = vec![false; h];
-    // Columns are rendered into this column-major tile and copied out a
-    // row at a time: written straight down the row-major image, a column's
-    // pixels (1536 bytes apart at 512 px) fell in 8 of L1's 64 sets, and
-    // the cache misses were a fifth of the render time.
+    let mut reach = Vec::new();
+    // Columns are rendered into a tile of `TILE_COLS` columns and copied
+    // out a row at a time: written straight down the row-major image, a
+    // column's pixels (1536 bytes apart at 512 px) fell in 8 of L1's 64
+    // sets, and the cache misses were a fifth of the render time.
     let mut tile = vec![[0u8; 3]; TILE_COLS * h];
     for c0 in (0..w).step_by(TILE_COLS) {
         let cols = TILE_COLS.min(w - c0);
-        for (j, out) in tile.chunks_exact_mut(h).take(cols).enumerate() {
+        for j in 0..cols {
             let c = c0 + j;
             let az = camera.heading_deg + ((c as f64 + 0.5) / w as f64 * 360.0 - 180.0);
             let (s, co) = az.to_radians().sin_cos();
             let dir = [s, co];
-            // The camera and the ray in cells, for the ground lookups.
-            let g = &scene.grid;
-            let cam_cells = [0, 1].map(|k| (camera.xy[k] - g.origin[k]) / g.cell_m);
-            let dir_cells = dir.map(|d| d / g.cell_m);
             filled.fill(false);
-            cast_column(scene, camera, dir, &tan_row, &shade, &mut col, &mut filled);
-            // The rows no solid covers show the ground or the sky; one pass
-            // fills them and writes the column out.
-            for (r, ((row, &hit), px)) in open.iter().zip(&filled).zip(out.iter_mut()).enumerate() {
-                let rgb = if hit {
-                    col[r]
-                } else {
-                    match *row {
-                        OpenRow::Sky(c) => c,
-                        OpenRow::Ground { t, keep, add } => {
-                            let p = [camera.xy[0] + dir[0] * t, camera.xy[1] + dir[1] * t];
-                            let cell = g.index_cells([
-                                cam_cells[0] + dir_cells[0] * t,
-                                cam_cells[1] + dir_cells[1] * t,
-                            ]);
-                            let ground =
-                                cell.map_or(Ground::Other, |i| Ground::from_u8(scene.ground[i]));
-                            let k = ground_colour(ground, p);
-                            std::array::from_fn(|i| k[i] * keep + add[i])
-                        }
-                    }
-                };
-                let n = shade.noise(r * w + c);
-                // `as` saturates to 0..=255: no clamp needed.
-                *px = std::array::from_fn(|k| (rgb[k] * gain[k] + n) as u8);
-            }
+            cast_column(
+                scene,
+                camera,
+                dir,
+                &tan_row,
+                &shade,
+                &mut col,
+                &mut filled,
+                &mut reach,
+            );
+            let ray = Ray { c, w, dir };
+            finish_column(
+                scene,
+                camera,
+                &ray,
+                &open,
+                &shade,
+                gain,
+                &col,
+                &filled,
+                &mut tile[j..],
+            );
         }
         for (r, line) in img.chunks_exact_mut(w * 3).enumerate() {
-            let dst = &mut line[c0 * 3..(c0 + cols) * 3];
-            for (j, px) in dst.chunks_exact_mut(3).enumerate() {
-                px.copy_from_slice(&tile[j * h + r]);
-            }
+            let src = &tile[r * TILE_COLS..r * TILE_COLS + cols];
+            line[c0 * 3..(c0 + cols) * 3].copy_from_slice(src.as_flattened());
         }
     }
     RgbImage::from_raw(width, h as u32, img).expect("sized buffer")
@@ -146,6 +138,57 @@ pub fn render_panorama(scene: &Scene, camera: &Camera, look: &Look, width: u32) 
 
 /// Columns rendered per tile (see `render_panorama`).
 const TILE_COLS: usize = 16;
+
+/// The column being finished: its index, the panorama width and its
+/// horizontal direction (east, north).
+struct Ray {
+    c: usize,
+    w: usize,
+    dir: [f64; 2],
+}
+
+/// Fills the rows no solid covers (`filled`) with the ground or the sky,
+/// and writes the column to every `TILE_COLS`th pixel of `out` with the
+/// look's gain and noise.
+#[allow(clippy::too_many_arguments)]
+fn finish_column(
+    scene: &Scene,
+    cam: &Camera,
+    ray: &Ray,
+    open: &[OpenRow],
+    shade: &Shading,
+    gain: [f64; 3],
+    col: &[[f64; 3]],
+    filled: &[bool],
+    out: &mut [[u8; 3]],
+) {
+    let (g, dir) = (&scene.grid, ray.dir);
+    // The camera and the ray in cells, for the ground lookups.
+    let cam_cells = [0, 1].map(|k| (cam.xy[k] - g.origin[k]) / g.cell_m);
+    let dir_cells = dir.map(|d| d / g.cell_m);
+    for (r, ((row, &hit), solid)) in open.iter().zip(filled).zip(col).enumerate() {
+        let rgb = if hit {
+            *solid
+        } else {
+            match *row {
+                OpenRow::Sky(c) => c,
+                OpenRow::Ground { t, keep, add } => {
+                    let p = [cam.xy[0] + dir[0] * t, cam.xy[1] + dir[1] * t];
+                    let cell = g.index_cells([
+                        cam_cells[0] + dir_cells[0] * t,
+                        cam_cells[1] + dir_cells[1] * t,
+                    ]);
+                    let ground = cell.map_or(Ground::Other, |i| Ground::from_u8(scene.ground[i]));
+                    let k = ground_colour(ground, p);
+                    std::array::from_fn(|i| k[i] * keep + add[i])
+                }
+            }
+        };
+        let n = shade.noise(r * ray.w + ray.c);
+        // `as` saturates to 0..=255: no clamp needed.
+        out[r * TILE_COLS] = std::array::from_fn(|k| (rgb[k] * gain[k] + n) as u8);
+    }
+}
 
 /// What a row shows where no solid covers it. It is the same in every
 /// column (the sky at the row's elevation, or the ground at the row's
@@ -189,6 +232,7 @@ fn rows_between(tan_row: &[f64], lo: f64, hi: f64) -> Option<(usize, usize)> {
 }
 
 /// Marches one column's ray and paints the solids it meets, front to back.
+#[allow(clippy::too_many_arguments)]
 fn cast_column(
     scene: &Scene,
     cam: &Camera,
@@ -197,42 +241,28 @@ fn cast_column(
     shade: &Shading,
     col: &mut [[f64; 3]],
     filled: &mut [bool],
+    reach: &mut Vec<(f64, f32)>,
 ) {
     let g = &scene.grid;
     let p = [
         (cam.xy[0] - g.origin[0]) / g.cell_m,
         (cam.xy[1] - g.origin[1]) / g.cell_m,
     ];
-    let (mut cx, mut cy) = (p[0].floor() as i64, p[1].floor() as i64);
-    let step = [
-        if dir[0] >= 0.0 { 1i64 } else { -1 },
-        if dir[1] >= 0.0 { 1i64 } else { -1 },
-    ];
-    // Distance (in cells) to the next x and y boundary, and per cell.
-    let inv = [1.0 / dir[0].abs().max(1e-12), 1.0 / dir[1].abs().max(1e-12)];
-    let next = |p: f64, c: i64, s: i64| {
-        if s > 0 {
-            c as f64 + 1.0 - p
-        } else {
-            p - c as f64
-        }
-    };
-    let mut t_max = [
-        next(p[0], cx, step[0]) * inv[0],
-        next(p[1], cy, step[1]) * inv[1],
-    ];
     let max_cells = cam.max_range_m / g.cell_m;
-    // How far above the eye the tallest solid reaches (0 if none does): at
-    // distance d nothing rises above tan(elevation) = reach / d.
-    let reach = (scene.max_top_m as f64 - cam.height_m).max(0.0);
+    reach_ahead(scene, p, dir, max_cells, reach);
+    // The entry of `reach` one block behind the ray: a margin for where
+    // the block and the cell walks round differently.
+    let mut behind = 0;
+    let mut dda = Dda::new(p, dir);
+    let step = dda.step;
     // Rows at and below `occluded` are hidden by ground-standing solids.
     let mut occluded = tan_row.len();
     let mut t_in = 0.0;
     let mut entered_axis = 0usize;
     let mut last_solid = 0u32;
     while t_in < max_cells && occluded > 0 {
-        let axis = if t_max[0] < t_max[1] { 0 } else { 1 };
-        let t_out = t_max[axis];
+        let (t_out, axis) = dda.exit();
+        let [cx, cy] = dda.cell;
         // A negative cell index is huge as `u64`: one test per axis.
         if t_in > 0.0 && (cx as u64) < g.nx as u64 && (cy as u64) < g.ny as u64 {
             let id = scene.solid_at[cy as usize * g.nx + cx as usize];
@@ -241,8 +271,14 @@ fn cast_column(
                 let (near, far) = (t_in * g.cell_m, t_out * g.cell_m);
                 // The lowest row still open to farther solids.
                 let lowest_open = tan_row[occluded - 1];
-                if reach < lowest_open * near {
-                    // Nothing from here on can reach up into an open row.
+                while behind + 1 < reach.len() && reach[behind + 1].0 <= t_in {
+                    behind += 1;
+                }
+                // Nothing ahead rises above tan(elevation) = (top − eye) /
+                // near (or 0, for tops below the eye, seen from farther):
+                // once that is below every open row, the rest is hidden.
+                let top_ahead = reach.get(behind).map_or(0.0, |e| e.1 as f64);
+                if (top_ahead - cam.height_m).max(0.0) < lowest_open * near {
                     break;
                 }
                 let (lo, hi) = (
@@ -290,12 +326,7 @@ fn cast_column(
         }
         t_in = t_out;
         entered_axis = axis;
-        t_max[axis] += inv[axis];
-        if axis == 0 {
-            cx += step[0];
-        } else {
-            cy += step[1];
-        }
+        dda.advance(axis);
     }
 }
 

@@ -110,10 +110,15 @@ pub struct Scene {
     pub solid_at: Vec<u32>,
     /// The solids.
     pub solids: Vec<Solid>,
-    /// Top of the tallest solid, metres (0 with none): the ray caster stops
-    /// a ray once nothing farther can rise above what it has already hit.
-    pub max_top_m: f32,
+    /// Top of the tallest solid on each block of `BLOCK_CELLS` ×
+    /// `BLOCK_CELLS` cells, metres (0 with none), row-major with
+    /// `grid.nx.div_ceil(BLOCK_CELLS)` blocks a row: the ray caster stops a
+    /// ray once nothing farther along it can rise above what it has hit.
+    pub block_top: Vec<f32>,
 }
+
+/// Side of the blocks of [`Scene::block_top`], cells.
+pub const BLOCK_CELLS: usize = 8;
 
 /// Most cells a scene grid may have; coarser cells beyond (≈ 256 MB).
 const MAX_CELLS: usize = 50_000_000;
@@ -139,7 +144,7 @@ impl Scene {
             ground: vec![Ground::Other as u8; grid.len()],
             solid_at: vec![0; grid.len()],
             solids: Vec::new(),
-            max_top_m: 0.0,
+            block_top: Vec::new(),
         };
         let mut tree_sites: Vec<[f64; 2]> = extract.trees.iter().map(|t| t.xy).collect();
         s.paint_areas(extract, seed, &mut tree_sites);
@@ -149,8 +154,24 @@ impl Scene {
             s.place_tree(p, seed, k as u64);
         }
         s.place_vehicles(extract, seed, randomness);
-        s.max_top_m = s.solids.iter().map(|b| b.top_m).fold(0.0, f32::max);
+        s.block_top = s.block_tops();
         s
+    }
+
+    /// [`Scene::block_top`] of the solids placed.
+    fn block_tops(&self) -> Vec<f32> {
+        let nbx = self.grid.nx.div_ceil(BLOCK_CELLS);
+        let mut tops = vec![0.0f32; nbx * self.grid.ny.div_ceil(BLOCK_CELLS)];
+        for (cy, row) in self.solid_at.chunks_exact(self.grid.nx).enumerate() {
+            let line = &mut tops[cy / BLOCK_CELLS * nbx..];
+            for (cx, &id) in row.iter().enumerate() {
+                if id != 0 {
+                    let t = &mut line[cx / BLOCK_CELLS];
+                    *t = t.max(self.solids[id as usize - 1].top_m);
+                }
+            }
+        }
+        tops
     }
 
     /// The ground class under a frame point (`Other` outside the grid).
