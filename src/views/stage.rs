@@ -68,7 +68,8 @@ pub fn make_record(
 }
 
 /// The digest of everything the rows depend on: the checksums of the
-/// inputs, the `[views]` settings, the seed and the yah version.
+/// inputs, the `[views]` settings, the seed, the yah version and the
+/// synthetic renderer's version ([`super::synth::RENDERER_VERSION`]).
 pub fn fingerprint(input_checksums: &[String], cfg: &ViewConfig, seed: u64) -> String {
     let mut text = String::new();
     for c in input_checksums {
@@ -77,8 +78,9 @@ pub fn fingerprint(input_checksums: &[String], cfg: &ViewConfig, seed: u64) -> S
     }
     text.push_str(&toml::to_string(cfg).expect("the views config serialises"));
     text.push_str(&format!(
-        "\nseed={seed}\nyah={}\n",
-        env!("CARGO_PKG_VERSION")
+        "\nseed={seed}\nyah={}\nsynth_renderer={}\n",
+        env!("CARGO_PKG_VERSION"),
+        super::synth::RENDERER_VERSION
     ));
     crate::store::sha256_bytes(text.as_bytes())
 }

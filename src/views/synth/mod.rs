@@ -41,6 +41,7 @@
 //! and 512 px gives 1.42.
 
 mod march;
+
 pub mod raster;
 pub mod render;
 pub mod scene;
@@ -54,6 +55,12 @@ use image::RgbImage;
 use super::ViewConfig;
 use super::random::item_rng;
 use crate::graph::Location;
+
+/// The synthetic renderer's output version, part of the views stage's
+/// fingerprint: bump it whenever a change alters any rendered pixel, so that
+/// a resumed run never mixes shards of two renderers (2: the faster ray
+/// caster, within one level of version 1's pixels).
+pub const RENDERER_VERSION: u32 = 2;
 
 /// Stream tag of the per-panorama look.
 const STREAM_LOOK: u64 = 10;
