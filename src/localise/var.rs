@@ -191,10 +191,14 @@ impl VarCost {
             }
         };
         let (mut s_aa, mut s_ba, mut s_rr) = (vec![0.0; d * d], vec![0.0; d * d], vec![0.0; d * d]);
+        // Per route, the residual along its path (used twice below).
+        let routes: Vec<Vec<Vec<f64>>> = matches
+            .iter()
+            .map(|m| m.iter().map(|&(q, v)| resid(q, v)).collect())
+            .collect();
         let (mut pairs, mut singles) = (0usize, 0usize);
-        for m in matches {
-            let rs: Vec<Vec<f64>> = m.iter().map(|&(q, v)| resid(q, v)).collect();
-            for r in &rs {
+        for rs in &routes {
+            for r in rs {
                 outer_add(&mut s_rr, r, r);
                 singles += 1;
             }
@@ -224,8 +228,7 @@ impl VarCost {
         // Σ_e from the innovations e = b − A a, summed directly over the
         // pairs (clearer than expanding S_bb − A S_ab − …).
         let mut s_ee = vec![0.0; d * d];
-        for m in matches {
-            let rs: Vec<Vec<f64>> = m.iter().map(|&(q, v)| resid(q, v)).collect();
+        for rs in &routes {
             for w in rs.windows(2) {
                 let pred = transform(&a, &w[0], d);
                 let e: Vec<f64> = w[1].iter().zip(&pred).map(|(x, p)| x - p).collect();
