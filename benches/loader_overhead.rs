@@ -129,16 +129,36 @@ fn run_preset(spec: ModelSpec, nb: usize, k: usize, reps: usize, rounds: usize) 
 }
 
 fn main() {
-    // `cargo bench` passes `--bench` (and filters); this bench has none.
-    let rounds = common::env_usize("YAH_OVERHEAD_ROUNDS", 5);
+    // `cargo bench` passes `--bench`; `cargo test --all-targets` does not,
+    // and then, as criterion does, one quick round only checks that the
+    // bench runs.
+    let measure = std::env::args().any(|a| a == "--bench");
+    let rounds = if measure {
+        common::env_usize("YAH_OVERHEAD_ROUNDS", 5)
+    } else {
+        println!("loader_overhead: test mode, one quick round (cargo bench measures)");
+        1
+    };
     let presets = std::env::var("YAH_OVERHEAD_PRESETS").unwrap_or("tiny,paper".into());
     for p in presets.split(',') {
         match p.trim() {
-            "tiny" => run_preset(ModelSpec::tiny(), 10, 5, 10, rounds),
+            "tiny" => run_preset(
+                ModelSpec::tiny(),
+                10,
+                5,
+                if measure { 10 } else { 1 },
+                rounds,
+            ),
             "paper" => {
                 let nb = common::env_usize("YAH_BENCH_PAPER_NB", 2);
                 let k = common::env_usize("YAH_BENCH_PAPER_K", 2);
-                run_preset(ModelSpec::paper(), nb, k, 4, rounds);
+                run_preset(
+                    ModelSpec::paper(),
+                    nb,
+                    k,
+                    if measure { 4 } else { 1 },
+                    rounds,
+                );
             }
             other => eprintln!("loader_overhead: unknown preset {other:?} (tiny, paper)"),
         }
