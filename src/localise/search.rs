@@ -151,14 +151,20 @@ struct CostMemo<'a> {
 impl CostMemo<'_> {
     #[inline]
     fn get(&self, row: &mut [f64], v: u32) -> f64 {
-        let c = row[v as usize];
-        if !c.is_nan() {
-            return c;
-        }
-        let c = self.model.cost(self.step, self.q, v);
-        row[v as usize] = c;
-        c
+        memoised(&mut row[v as usize], || {
+            self.model.cost(self.step, self.q, v)
+        })
     }
+}
+
+/// The value in `slot`, computed by `f` and stored there first if it is
+/// still NaN (the memos' "not yet computed"; costs are never NaN).
+#[inline]
+fn memoised(slot: &mut f64, f: impl FnOnce() -> f64) -> f64 {
+    if slot.is_nan() {
+        *slot = f();
+    }
+    *slot
 }
 
 /// Correctness of the candidates at one step: rank 1..=top of the first
@@ -417,14 +423,9 @@ pub fn search_route(
                 };
                 let d = if edge {
                     let e = sg.edge_start[v as usize] as usize + o;
-                    let d = edge_memo[e];
-                    if d.is_nan() {
-                        let d = cost.edge_cost(m, query.route[m - 1], query.route[m], v, s);
-                        edge_memo[e] = d;
-                        d
-                    } else {
-                        d
-                    }
+                    memoised(&mut edge_memo[e], || {
+                        cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
+                    })
                 } else {
                     memo.get(costs, s)
                 };
