@@ -22,7 +22,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use yah::train::batch::{Loader, make_batch};
+use yah::train::batch::{Loader, LoaderOptions, make_batch};
 use yah::train::model::ModelSpec;
 use yah::train::trainer::batch_tensors;
 use yah::train::{TrainConfig, Trainer, parse_device};
@@ -66,7 +66,11 @@ fn bench_preset(c: &mut Criterion, spec: ModelSpec, nb: usize, k: usize) {
     });
     drop(loader);
     // The loader on one thread of its own instead of the global pool.
-    let mut loader = Loader::spawn_with_threads(source.clone(), plan, k, aug, 2, 1);
+    let one = LoaderOptions {
+        threads: 1,
+        ..LoaderOptions::default()
+    };
+    let mut loader = Loader::spawn_with(source.clone(), plan, k, aug, one);
     g.bench_function("step_loader_1thread", |b| {
         b.iter(|| {
             let batch = loader.next().unwrap().unwrap();

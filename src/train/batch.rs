@@ -120,7 +120,8 @@ pub struct Loader {
 
 impl Loader {
     /// Starts producing the batches of `plan` (each: its locations and its
-    /// seed), with `k` augmentations per location, on the global rayon pool.
+    /// seed), with `k` augmentations per location, `ahead` batches ahead, on
+    /// a background pool with one thread per core at low priority.
     pub fn spawn(
         source: Arc<dyn PairSource>,
         plan: Vec<(Vec<usize>, u64)>,
@@ -128,25 +129,38 @@ impl Loader {
         spec: AugmentSpec,
         ahead: usize,
     ) -> Self {
-        Self::spawn_with_threads(source, plan, k, spec, ahead, 0)
+        let opts = LoaderOptions {
+            ahead,
+            ..LoaderOptions::default()
+        };
+        Self::spawn_with(source, plan, k, spec, opts)
     }
 
-    /// [`Loader::spawn`] on a rayon pool of its own with `threads` threads
-    /// (0: the global pool), e.g. 1 to keep the loader off the cores
-    /// libtorch's threads use. The batches are the same either way.
-    pub fn spawn_with_threads(
+    /// [`Loader::spawn`] with every option. The batches are the same
+    /// whatever the options.
+    pub fn spawn_with(
         source: Arc<dyn PairSource>,
         plan: Vec<(Vec<usize>, u64)>,
         k: usize,
         spec: AugmentSpec,
-        ahead: usize,
-        threads: usize,
+        opts: LoaderOptions,
     ) -> Self {
-        let (tx, rx): (SyncSender<_>, _) = sync_channel(ahead.max(1));
+        let (tx, rx): (SyncSender<_>, _) = sync_channel(opts.ahead.max(1));
         let handle = std::thread::spawn(move || {
-            let pool = (threads > 0)
-                .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build())
-                .and_then(Result::ok);
+            let low = opts.low_priority;
+            if low {
+                lower_priority();
+            }
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(opts.threads)
+                .thread_name(|i| format!("yah-loader-{i}"))
+                .start_handler(move |_| {
+                    if low {
+                        lower_priority()
+                    }
+                })
+                .build()
+                .ok();
             for (locations, seed) in plan {
                 let make = || make_batch(source.as_ref(), &locations, k, &spec, seed);
                 let b = match &pool {
@@ -163,6 +177,50 @@ impl Loader {
             rx,
             handle: Some(handle),
         }
+    }
+}
+
+/// How a [`Loader`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoaderOptions {
+    /// Batches made ahead of the consumer (at least 1).
+    pub ahead: usize,
+    /// Threads of the loader's pool (0: one per core).
+    pub threads: usize,
+    /// Run the loader's threads at the lowest scheduling priority (Linux).
+    ///
+    /// Where training is CPU-bound (a CPU device, few cores), the loader
+    /// then takes only the cycles that the training step leaves idle
+    /// (libtorch's threads sleeping between operators, its single-threaded
+    /// dispatch) instead of pre-empting libtorch's threads in the middle of
+    /// a parallel operator, which stalls all of them. When the step waits
+    /// for a batch, nothing else is runnable, so the loader then gets the
+    /// whole machine and cannot starve itself.
+    pub low_priority: bool,
+}
+
+impl Default for LoaderOptions {
+    fn default() -> Self {
+        LoaderOptions {
+            ahead: 2,
+            threads: 0,
+            low_priority: true,
+        }
+    }
+}
+
+/// Gives the calling thread the lowest scheduling priority: Linux's
+/// `SCHED_IDLE` class, which any normal thread pre-empts at once on waking
+/// (nice 19 still gets time slices against them, and measured no better
+/// than normal priority here). Only Linux schedules threads apart; elsewhere
+/// nothing is done.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: a plain system call on the calling thread (pid 0); a failure
+    // (e.g. a sandbox that forbids it) only leaves the priority as it was.
+    unsafe {
+        let param = libc::sched_param { sched_priority: 0 };
+        libc::sched_setscheduler(0, libc::SCHED_IDLE, &param);
     }
 }
 
