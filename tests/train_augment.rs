@@ -164,3 +164,65 @@ fn batches_are_reproducible_and_labelled_by_location() {
     let want: Vec<i64> = plan[0].iter().flat_map(|&l| [l as i64; 5]).collect();
     assert_eq!(a.labels, want);
 }
+
+/// The loader's batches are `make_batch`'s, in plan order, whatever its
+/// options, also while busy threads keep every core occupied (then its
+/// idle-priority threads get almost no time, and the loader must notice
+/// that the consumer waits and build at normal priority).
+#[test]
+fn loader_batches_are_make_batch_whatever_the_priority_and_load() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::Instant;
+    use yah::train::PairSource;
+    use yah::train::batch::{Loader, LoaderOptions};
+
+    let src: Arc<dyn PairSource> = Arc::new(SyntheticSource::new(20, 3, 64, 32));
+    let spec = AugmentSpec {
+        input_px: 16,
+        erase_p: 0.75,
+    };
+    let plan: Vec<(Vec<usize>, u64)> = (0..8)
+        .map(|i| ((2 * i..2 * i + 4).collect(), i as u64))
+        .collect();
+    let want: Vec<_> = plan
+        .iter()
+        .map(|(locs, seed)| make_batch(src.as_ref(), locs, 3, &spec, *seed).unwrap())
+        .collect();
+    let stop = Arc::new(AtomicBool::new(false));
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    for busy in [false, true] {
+        let spinners: Vec<_> = (0..if busy { cores } else { 0 })
+            .map(|_| {
+                let stop = stop.clone();
+                std::thread::spawn(move || {
+                    while !stop.load(Ordering::Relaxed) {
+                        std::hint::spin_loop();
+                    }
+                })
+            })
+            .collect();
+        for low_priority in [true, false] {
+            let opts = LoaderOptions {
+                ahead: 1,
+                threads: 2,
+                low_priority,
+            };
+            let t = Instant::now();
+            let got: Vec<_> = Loader::spawn_with(src.clone(), plan.clone(), 3, spec, opts)
+                .map(|b| b.unwrap())
+                .collect();
+            assert_eq!(got, want, "busy {busy}, low priority {low_priority}");
+            eprintln!(
+                "busy {busy}, low priority {low_priority}: {} batches in {:.2} s",
+                got.len(),
+                t.elapsed().as_secs_f64()
+            );
+        }
+        stop.store(true, Ordering::Relaxed);
+        for s in spinners {
+            s.join().unwrap();
+        }
+        stop.store(false, Ordering::Relaxed);
+    }
+}

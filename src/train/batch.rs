@@ -7,8 +7,10 @@
 //! have seen.
 
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::atomic::{AtomicBool, Ordering as AtOrd};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -116,6 +118,9 @@ pub fn make_batch(
 pub struct Loader {
     rx: Receiver<Result<Batch, TrainError>>,
     handle: Option<JoinHandle<()>>,
+    /// Set while the consumer waits for a batch (see
+    /// [`LoaderOptions::low_priority`]).
+    waiting: Arc<AtomicBool>,
 }
 
 impl Loader {
@@ -146,38 +151,103 @@ impl Loader {
         opts: LoaderOptions,
     ) -> Self {
         let (tx, rx): (SyncSender<_>, _) = sync_channel(opts.ahead.max(1));
-        let handle = std::thread::spawn(move || {
-            let low = opts.low_priority;
-            if low {
-                lower_priority();
-            }
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(opts.threads)
-                .thread_name(|i| format!("yah-loader-{i}"))
-                .start_handler(move |_| {
-                    if low {
-                        lower_priority()
-                    }
-                })
-                .build()
-                .ok();
-            for (locations, seed) in plan {
-                let make = || make_batch(source.as_ref(), &locations, k, &spec, seed);
-                let b = match &pool {
-                    Some(p) => p.install(make),
-                    None => make(),
-                };
-                let failed = b.is_err();
-                if tx.send(b).is_err() || failed {
-                    return; // the consumer stopped, or we reported an error
-                }
-            }
-        });
+        let waiting = Arc::new(AtomicBool::new(false));
+        let flag = waiting.clone();
+        let handle = std::thread::spawn(move || produce(source, plan, k, spec, opts, tx, &flag));
         Loader {
             rx,
             handle: Some(handle),
+            waiting,
         }
     }
+}
+
+/// How often a producer waiting on an idle-priority batch checks whether
+/// the consumer is waiting too.
+const POLL: Duration = Duration::from_millis(2);
+
+/// Batches built at normal priority after the consumer had to wait for an
+/// idle-priority one.
+const BOOSTED: usize = 4;
+
+/// The loader's producer: builds the batches of `plan` in order and sends
+/// them to `tx` until the plan ends, an error is sent, or the consumer
+/// hangs up.
+///
+/// With `opts.low_priority`, each batch is built on the idle-priority pool;
+/// if the consumer starts waiting before it is done (the cores are busy
+/// with other work, so idle threads get almost nothing), the same batch is
+/// built again on a normal pool and that copy is sent (batches are
+/// deterministic, so the two are equal; the idle copy finishes in the
+/// background, in cycles nobody wanted), and the next [`BOOSTED`] batches
+/// go straight to the normal pool.
+fn produce(
+    source: Arc<dyn PairSource>,
+    plan: Vec<(Vec<usize>, u64)>,
+    k: usize,
+    spec: AugmentSpec,
+    opts: LoaderOptions,
+    tx: SyncSender<Result<Batch, TrainError>>,
+    waiting: &AtomicBool,
+) {
+    let idle = if opts.low_priority {
+        loader_pool(opts.threads, true)
+    } else {
+        None
+    };
+    let mut normal: Option<Option<rayon::ThreadPool>> = None;
+    let mut boosted = 0usize;
+    for (locations, seed) in plan {
+        let mut on_normal = || {
+            let make = || make_batch(source.as_ref(), &locations, k, &spec, seed);
+            match normal.get_or_insert_with(|| loader_pool(opts.threads, false)) {
+                Some(p) => p.install(make),
+                None => make(),
+            }
+        };
+        let b = match &idle {
+            Some(idle) if boosted == 0 => {
+                let (otx, orx) = sync_channel(1);
+                let (src, locs) = (source.clone(), locations.clone());
+                idle.spawn(move || {
+                    let _ = otx.send(make_batch(src.as_ref(), &locs, k, &spec, seed));
+                });
+                loop {
+                    match orx.recv_timeout(POLL) {
+                        Ok(b) => break b,
+                        Err(RecvTimeoutError::Timeout) if !waiting.load(AtOrd::Relaxed) => {}
+                        // The consumer waits (or the idle job died): build it now.
+                        Err(_) => {
+                            boosted = BOOSTED;
+                            break on_normal();
+                        }
+                    }
+                }
+            }
+            _ => {
+                boosted = boosted.saturating_sub(1);
+                on_normal()
+            }
+        };
+        let failed = b.is_err();
+        if tx.send(b).is_err() || failed {
+            return; // the consumer stopped, or we reported an error
+        }
+    }
+}
+
+/// A rayon pool for the loader, its threads at idle priority if `low`.
+fn loader_pool(threads: usize, low: bool) -> Option<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(move |i| format!("yah-loader-{}{i}", if low { "idle-" } else { "" }))
+        .start_handler(move |_| {
+            if low {
+                lower_priority()
+            }
+        })
+        .build()
+        .ok()
 }
 
 /// How a [`Loader`] runs.
@@ -187,15 +257,17 @@ pub struct LoaderOptions {
     pub ahead: usize,
     /// Threads of the loader's pool (0: one per core).
     pub threads: usize,
-    /// Run the loader's threads at the lowest scheduling priority (Linux).
+    /// Build batches on threads of the lowest scheduling priority (Linux)
+    /// while the loader keeps ahead of the consumer.
     ///
     /// Where training is CPU-bound (a CPU device, few cores), the loader
     /// then takes only the cycles that the training step leaves idle
     /// (libtorch's threads sleeping between operators, its single-threaded
     /// dispatch) instead of pre-empting libtorch's threads in the middle of
-    /// a parallel operator, which stalls all of them. When the step waits
-    /// for a batch, nothing else is runnable, so the loader then gets the
-    /// whole machine and cannot starve itself.
+    /// a parallel operator, which stalls all of them. Idle-priority threads
+    /// get almost nothing while other work keeps the cores busy (other
+    /// processes, parallel tests), so whenever the consumer has to wait,
+    /// the batch is built again at normal priority (see [`produce`]).
     pub low_priority: bool,
 }
 
@@ -227,7 +299,16 @@ fn lower_priority() {
 impl Iterator for Loader {
     type Item = Result<Batch, TrainError>;
     fn next(&mut self) -> Option<Self::Item> {
-        self.rx.recv().ok()
+        match self.rx.try_recv() {
+            Ok(b) => Some(b),
+            Err(TryRecvError::Disconnected) => None,
+            Err(TryRecvError::Empty) => {
+                self.waiting.store(true, AtOrd::Relaxed);
+                let b = self.rx.recv().ok();
+                self.waiting.store(false, AtOrd::Relaxed);
+                b
+            }
+        }
     }
 }
 
