@@ -141,30 +141,41 @@ pub fn down_f32(x: f64) -> f32 {
     if f64::from(f) > x { f.next_down() } else { f }
 }
 
-/// Per-step memo of [`CostModel::cost`] (NaN = not yet computed).
-struct CostMemo<'a> {
-    model: &'a dyn CostModel,
-    step: usize,
-    q: u32,
+/// A memo of one step's values by index (a location or a CSR edge),
+/// cleared in O(1) by a generation stamp: with culling, a few hundred
+/// candidates remain after a few steps, and filling a dense row per step
+/// would cost more than scoring them.
+#[derive(Default)]
+pub(crate) struct StepMemo {
+    vals: Vec<f64>,
+    stamp: Vec<u32>,
+    generation: u32,
 }
 
-impl CostMemo<'_> {
+impl StepMemo {
+    /// Forgets everything; the next values are for indices `0..len`.
+    pub(crate) fn start(&mut self, len: usize) {
+        if self.stamp.len() != len {
+            self.vals = vec![0.0; len];
+            self.stamp = vec![0; len];
+            self.generation = 0;
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+    }
+
+    /// The value at `i`, computed by `f` the first time since [`Self::start`].
     #[inline]
-    fn get(&self, row: &mut [f64], v: u32) -> f64 {
-        memoised(&mut row[v as usize], || {
-            self.model.cost(self.step, self.q, v)
-        })
+    pub(crate) fn get_or(&mut self, i: usize, f: impl FnOnce() -> f64) -> f64 {
+        if self.stamp[i] != self.generation {
+            self.vals[i] = f();
+            self.stamp[i] = self.generation;
+        }
+        self.vals[i]
     }
-}
-
-/// The value in `slot`, computed by `f` and stored there first if it is
-/// still NaN (the memos' "not yet computed"; costs are never NaN).
-#[inline]
-fn memoised(slot: &mut f64, f: impl FnOnce() -> f64) -> f64 {
-    if slot.is_nan() {
-        *slot = f();
-    }
-    *slot
 }
 
 /// Correctness of the candidates at one step: rank 1..=top of the first
@@ -327,9 +338,10 @@ pub struct Workspace {
     pub(crate) tree: Tree,
     cur: Vec<u32>,
     next: Vec<u32>,
-    costs: Vec<f64>,
-    /// Per-step memo of edge costs, by CSR edge index (NaN = not computed).
-    edge_memo: Vec<f64>,
+    /// Per-step memo of step costs, by location.
+    costs: StepMemo,
+    /// Per-step memo of edge costs, by CSR edge index.
+    edge_memo: StepMemo,
     /// When set, the top candidates' paths at every length are kept in
     /// [`Workspace::tops`] (for tests and inspection; slower).
     pub record_tops: bool,
@@ -398,19 +410,13 @@ pub fn search_route(
             break;
         }
         // Extend into step m+1, with its turn rule and cost applied at once.
-        costs.clear();
-        costs.resize(graph.len(), f64::NAN);
-        let memo = CostMemo {
-            model: cost,
-            step: m,
-            q: query.route[m],
-        };
         let qbit = query.turns.get(m - 1).copied();
         let edge = cost.edge_costs();
         if edge {
             // Many candidates share their last edge: score each edge once.
-            edge_memo.clear();
-            edge_memo.resize(graph.edge_count(), f64::NAN);
+            edge_memo.start(graph.edge_count());
+        } else {
+            costs.start(graph.len());
         }
         next.clear();
         for &c in cur.iter() {
@@ -423,11 +429,11 @@ pub fn search_route(
                 };
                 let d = if edge {
                     let e = sg.edge_start[v as usize] as usize + o;
-                    memoised(&mut edge_memo[e], || {
+                    edge_memo.get_or(e, || {
                         cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
                     })
                 } else {
-                    memo.get(costs, s)
+                    costs.get_or(s as usize, || cost.cost(m, query.route[m], s))
                 };
                 // (IEEE addition is commutative, so this equals the reference's
                 // `inc += p`; with no penalty, 0 + d is d exactly for d ≥ 0.)
@@ -508,8 +514,15 @@ pub(crate) fn cull(tree: &Tree, cur: &mut Vec<u32>, keep: usize) {
     } else if keep == 0 {
         cur.clear();
     } else {
-        cur.select_nth_unstable_by(keep - 1, |&a, &b| tree.cmp(a, b));
-        cur.truncate(keep);
+        // Scores beside the ids: the selection then compares contiguous
+        // keys and reaches into the tree only on a tie.
+        let mut keys: Vec<(f64, u32)> = cur.iter().map(|&c| (tree.score[c as usize], c)).collect();
+        keys.select_nth_unstable_by(keep - 1, |a, b| match a.0.partial_cmp(&b.0) {
+            Some(Ordering::Equal) | None => tree.cmp(a.1, b.1),
+            Some(o) => o,
+        });
+        cur.clear();
+        cur.extend(keys[..keep].iter().map(|k| k.1));
     }
 }
 
