@@ -1,7 +1,8 @@
 //! The whole 500-route evaluation of one configuration on the golden Union
 //! Square data (`$YAH_SHARED/golden/unionsquare5k`, default ../shared), with
 //! the default engine (`auto`: bounded where it applies) and, for the
-//! before/after comparison, the plain tree engine (`tree`).
+//! before/after comparison, the plain tree engine (`tree`); the authors'
+//! configurations, then the VAR(1) localiser (`--method ar`).
 //!
 //! `YAH_BENCH_ENGINES=auto` skips the tree engine runs.
 
@@ -12,7 +13,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use yah::localise::cost::DescriptorCost;
 use yah::localise::golden::GoldenArea;
 use yah::localise::search::{SearchConfig, SearchGraph, TurnMode};
-use yah::localise::{Engine, localise_engine};
+use yah::localise::{Engine, calibrated_ar, localise_engine};
 
 fn golden_dir() -> Option<PathBuf> {
     let shared = std::env::var_os("YAH_SHARED")
@@ -51,19 +52,35 @@ fn bench(c: &mut Criterion) {
             if hard { "_turns30" } else { "" }
         );
         let cost = DescriptorCost { features: &f };
-        let only_auto = std::env::var("YAH_BENCH_ENGINES").is_ok_and(|v| v == "auto");
-        for (tag, engine) in [("auto", Engine::Auto), ("tree", Engine::Tree)] {
-            if only_auto && engine == Engine::Tree {
-                continue;
-            }
-            g.bench_function(format!("{name}/{tag}"), |b| {
-                b.iter(|| {
-                    localise_engine(&sg, &area.routes, Some(&turns), &cost, &cfg, &name, engine)
-                })
-            });
-        }
+        engines(&mut g, &name, &|engine| {
+            localise_engine(&sg, &area.routes, Some(&turns), &cost, &cfg, &name, engine);
+        });
     }
+    // The VAR(1) localiser (`--method ar`): edge costs, calibrated once on
+    // the authors' top-1 paths (not timed).
+    let es = area.features("es_s1").expect("features");
+    let cfg = SearchConfig::default();
+    let ar = calibrated_ar(&sg, &area, &[&es], None, &cfg);
+    engines(&mut g, "ar_es_s1_keep100", &|engine| {
+        localise_engine(&sg, &area.routes, None, &ar, &cfg, "ar", engine);
+    });
     g.finish();
+}
+
+/// Benches `run` with the default engine (`auto`) and, unless
+/// `YAH_BENCH_ENGINES=auto`, the tree engine.
+fn engines(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    run: &dyn Fn(Engine),
+) {
+    let only_auto = std::env::var("YAH_BENCH_ENGINES").is_ok_and(|v| v == "auto");
+    for (tag, engine) in [("auto", Engine::Auto), ("tree", Engine::Tree)] {
+        if only_auto && engine == Engine::Tree {
+            continue;
+        }
+        g.bench_function(format!("{name}/{tag}"), |b| b.iter(|| run(engine)));
+    }
 }
 
 // No plots: plotters needs system fonts, which headless machines may lack.

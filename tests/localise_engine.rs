@@ -262,7 +262,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
 
     /// Edge costs (the AR model's kind): the tree engine equals brute force,
-    /// and the bounded engine declines them.
+    /// and so does the bounded engine (at 100 % kept, where it applies).
     #[test]
     fn edge_costs_equal_brute_force(c in case()) {
         let graph = graph_of(&c);
@@ -271,12 +271,17 @@ proptest! {
         let q = Query { route: &route, turns: &turns };
         let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
-        prop_assert!(BoundedPlan::new(&sg, &EdgeTieCost, &c.cfg).is_none());
         let mut ws = Workspace::default();
         ws.record_tops = true;
         let got = search_route(&sg, &EdgeTieCost, &c.cfg, q, &mut ws);
         prop_assert_eq!(got, want);
         prop_assert_eq!(&ws.tops, &want_tops);
+        let all = SearchConfig { keep_pct: 100.0, ..c.cfg };
+        let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &all, q);
+        let plan = BoundedPlan::new(&sg, &EdgeTieCost, &all).expect("keep 100 uses the bounded engine");
+        let got = plan.search_route(q, &mut ws);
+        prop_assert_eq!(got, want, "bounded ranks");
+        prop_assert_eq!(&ws.tops, &want_tops, "bounded top candidates");
     }
 }
 

@@ -22,7 +22,10 @@
 //! tree of [`super::search`], exact `f64` costs, the authors' tie order).
 //!
 //! * `L` comes from [`CostModel::bounds`]: for descriptor costs an `f32`
-//!   SIMD distance with a proven error margin.
+//!   SIMD distance with a proven error margin. For a model with edge costs
+//!   ([`CostModel::edge_costs`], the AR localiser), every edge's exact cost
+//!   is tabulated per step and route, and `L_j(s)` is the least cost of an
+//!   edge into `s` (the step's cost whatever the previous location).
 //! * `U_i` comes from a forward Viterbi pass over the lower bounds (the
 //!   best walks to the best few end states, re-scored exactly, kept only if
 //!   they are simple paths, so real candidates) together with a small beam
@@ -65,7 +68,7 @@ use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
 use super::golden::AreaGraph;
 use super::search::{
     CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode, Workspace,
-    cull, search_route, select_top, turn_penalty,
+    cull, down_f32, search_route, select_top, turn_penalty,
 };
 use super::simd::dispatch;
 
@@ -207,6 +210,10 @@ pub struct BoundedPlan<'a> {
     /// Whether each chain edge / other edge is allowed (penalty finite).
     chain_allow: [Vec<u8>; 3],
     exc_allow: [Vec<bool>; 3],
+    /// Steps after the first cost [`CostModel::edge_cost`]: the exact edge
+    /// costs of every step are tabulated per route, and a location's lower
+    /// bound is the least cost of its in-edges.
+    edge: bool,
     fallbacks: AtomicUsize,
     /// Candidates dropped by the bounds (all routes).
     pruned: AtomicUsize,
@@ -237,7 +244,7 @@ fn qstate(turns: &[bool], i: usize) -> usize {
 
 impl<'a> BoundedPlan<'a> {
     /// Prepares the bounded engine, or `None` where it does not apply
-    /// (culling below 100 %, top 0, edge costs, or a graph whose layout does
+    /// (culling below 100 %, top 0, or a graph whose layout does
     /// not fit).
     pub fn new(
         sg: &'a SearchGraph<'a>,
@@ -245,12 +252,7 @@ impl<'a> BoundedPlan<'a> {
         cfg: &SearchConfig,
     ) -> Option<BoundedPlan<'a>> {
         let lay = &sg.layout;
-        if cfg.keep_pct < 100.0
-            || cfg.top == 0
-            || !lay.codes_fit
-            || sg.graph.is_empty()
-            || cost.edge_costs()
-        {
+        if cfg.keep_pct < 100.0 || cfg.top == 0 || !lay.codes_fit || sg.graph.is_empty() {
             return None;
         }
         if let TurnMode::Soft(p) = cfg.turns
@@ -306,6 +308,7 @@ impl<'a> BoundedPlan<'a> {
             exc_in_pen32,
             chain_allow,
             exc_allow,
+            edge: cost.edge_costs(),
             fallbacks: AtomicUsize::new(0),
             pruned: AtomicUsize::new(0),
             fail_sentinel: AtomicUsize::new(0),
@@ -359,7 +362,11 @@ impl<'a> BoundedPlan<'a> {
         let b = &mut ws.bounded;
         b.prepare(n, len);
         for (i, &q) in query.route.iter().enumerate() {
-            self.rows.row(i, q, &mut b.lb[i * n..(i + 1) * n]);
+            if self.edge && i > 0 {
+                self.edge_rows(query, i, b);
+            } else {
+                self.rows.row(i, q, &mut b.lb[i * n..(i + 1) * n]);
+            }
         }
         b.qs.clear();
         b.qs.extend((0..len).map(|i| qstate(query.turns, i) as u8));
@@ -375,6 +382,50 @@ impl<'a> BoundedPlan<'a> {
         self.forward(query, ws)
     }
 
+    /// For an edge-cost model, step `i ≥ 1`: every edge's exact cost into
+    /// `b.ecost` and, per position, the least cost of its in-edges (rounded
+    /// down to `f32`, `+∞` without one) as its lower bound.
+    fn edge_rows(&self, query: Query<'_>, i: usize, b: &mut BoundedWs) {
+        let sg = self.sg;
+        let graph = sg.graph;
+        let n = graph.len();
+        let ne = graph.edge_count();
+        b.exact.edge.resize(query.route.len() * ne, 0.0);
+        let (qp, q) = (query.route[i - 1], query.route[i]);
+        let row = &mut b.lb[i * n..(i + 1) * n];
+        row.fill(f32::INFINITY);
+        let ec = &mut b.exact.edge[i * ne..(i + 1) * ne];
+        for u in 0..n as u32 {
+            let e0 = sg.edge_start[u as usize] as usize;
+            for (o, &v) in graph.successors(u).iter().enumerate() {
+                let c = self.cost.edge_cost(i, qp, q, u, v);
+                ec[e0 + o] = c;
+                let p = sg.layout.pos[v as usize] as usize;
+                row[p] = row[p].min(down_f32(c));
+            }
+        }
+    }
+
+    /// The exact cost of step `step` for a candidate moving `u → v` (`v` the
+    /// `o`-th successor of `u`; `u` unused at step 0).
+    #[inline]
+    fn step_exact(
+        &self,
+        ex: &mut ExactCosts,
+        step: usize,
+        query: Query<'_>,
+        u: u32,
+        o: usize,
+        v: u32,
+    ) -> f64 {
+        if self.edge && step > 0 {
+            let ne = self.sg.graph.edge_count();
+            ex.edge[step * ne + self.sg.edge_start[u as usize] as usize + o]
+        } else {
+            costs_exact(&mut ex.memo, self.cost, step, query.route[step], v)
+        }
+    }
+
     /// `U_i`: the `top`-th best exact score among distinct real candidates
     /// at step `i`: the Viterbi walks to the best end states that are simple
     /// paths, and a small beam of such paths carried forward (long walks
@@ -385,7 +436,7 @@ impl<'a> BoundedPlan<'a> {
         let width = 2 * self.cfg.top;
         b.u.clear();
         b.walks.reset();
-        b.costs.reset();
+        b.exact.memo.reset();
         b.ub_tree.clear();
         b.beam.clear();
         for i in 0..len {
@@ -405,7 +456,7 @@ impl<'a> BoundedPlan<'a> {
                         if pen.is_infinite() {
                             continue;
                         }
-                        let d = costs_exact(&mut b.costs, self.cost, i, query.route[i], s);
+                        let d = self.step_exact(&mut b.exact, i, query, v, o, s);
                         let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
                         let id = b.ub_tree.push(s, c, sc, o as u8);
                         b.pool_ub.push(id);
@@ -444,7 +495,7 @@ impl<'a> BoundedPlan<'a> {
         let lay = &self.sg.layout;
         let w = lay.node[p as usize];
         let id = if i == 0 {
-            let c = b.exact(self.cost, 0, query.route[0], w);
+            let c = costs_exact(&mut b.exact.memo, self.cost, 0, query.route[0], w);
             b.ub_tree.push(w, NONE, c, 0)
         } else {
             let (pp, e) = pred(lay, &b.bp[i * n..(i + 1) * n], p);
@@ -464,10 +515,10 @@ impl<'a> BoundedPlan<'a> {
                 if repeats || pen.is_infinite() {
                     NONE
                 } else {
-                    let d = b.exact(self.cost, i, query.route[i], w);
+                    let ord = (e - self.sg.edge_start[v as usize]) as u8;
+                    let d = self.step_exact(&mut b.exact, i, query, v, ord as usize, w);
                     let sc =
                         b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
-                    let ord = (e - self.sg.edge_start[v as usize]) as u8;
                     b.ub_tree.push(w, parent, sc, ord)
                 }
             }
@@ -505,7 +556,7 @@ impl<'a> BoundedPlan<'a> {
             unc,
             walks_n,
             u,
-            costs,
+            exact,
             cur,
             next,
             sent,
@@ -540,7 +591,7 @@ impl<'a> BoundedPlan<'a> {
                 });
                 continue;
             }
-            let c = costs_exact(costs, self.cost, 0, q0, v);
+            let c = costs_exact(&mut exact.memo, self.cost, 0, q0, v);
             if c <= gp {
                 cur.push(tree.push(v, NONE, c, 0));
             } else {
@@ -558,7 +609,7 @@ impl<'a> BoundedPlan<'a> {
         let mut dropped = n - cur.len();
         unc.clear();
         unc.resize(tree.loc.len(), false);
-        self.adopt(query, 0, tree, costs, pool, sent);
+        self.adopt(query, 0, tree, exact, pool, sent);
         let mut ranks = Vec::with_capacity(len);
         for i in 0..len {
             let m = i + 1;
@@ -617,7 +668,6 @@ impl<'a> BoundedPlan<'a> {
             if m == len {
                 break;
             }
-            let qn = query.route[m];
             let qbit = query.turns.get(m - 1).copied();
             let (gi, li, oki) = (
                 &g[m * n..(m + 1) * n],
@@ -651,7 +701,7 @@ impl<'a> BoundedPlan<'a> {
                         pool.offer(pend(lower, false));
                         continue;
                     }
-                    let d = costs_exact(costs, self.cost, m, qn, s);
+                    let d = self.step_exact(exact, m, query, v, o, s);
                     let sc = base + (penalty + d);
                     if sc <= gp {
                         next.push(tree.push(s, c, sc, o as u8));
@@ -685,7 +735,7 @@ impl<'a> BoundedPlan<'a> {
                         if pen.is_infinite() {
                             continue;
                         }
-                        let d = costs_exact(costs, self.cost, m, qn, s);
+                        let d = self.step_exact(exact, m, query, v, o, s);
                         let sc = base + if pen != 0.0 { pen + d } else { d };
                         let p2 = lay.pos[s as usize] as usize;
                         pool.offer(Pend {
@@ -699,7 +749,7 @@ impl<'a> BoundedPlan<'a> {
                     }
                 }
             }
-            self.adopt(query, m, tree, costs, pool, sent);
+            self.adopt(query, m, tree, exact, pool, sent);
             std::mem::swap(cur, next);
         }
         self.pruned.fetch_add(dropped, AtOrd::Relaxed);
@@ -712,7 +762,7 @@ impl<'a> BoundedPlan<'a> {
         query: Query<'_>,
         step: usize,
         tree: &mut super::search::Tree,
-        costs: &mut StampMap<f64>,
+        exact: &mut ExactCosts,
         pool: &mut Pool,
         sent: &mut Vec<u32>,
     ) {
@@ -720,16 +770,14 @@ impl<'a> BoundedPlan<'a> {
         for p in std::mem::take(&mut pool.items) {
             let score = if p.exact {
                 p.score
+            } else if p.parent == NONE {
+                costs_exact(&mut exact.memo, self.cost, step, query.route[step], p.loc)
             } else {
-                let d = costs_exact(costs, self.cost, step, query.route[step], p.loc);
-                if p.parent == NONE {
-                    d
-                } else {
-                    let v = tree.loc[p.parent as usize];
-                    let qbit = query.turns.get(step - 1).copied();
-                    let pen = edge_penalty(self.sg.graph, &self.cfg, v, p.loc, qbit);
-                    tree.score[p.parent as usize] + if pen != 0.0 { pen + d } else { d }
-                }
+                let v = tree.loc[p.parent as usize];
+                let d = self.step_exact(exact, step, query, v, p.ord as usize, p.loc);
+                let qbit = query.turns.get(step - 1).copied();
+                let pen = edge_penalty(self.sg.graph, &self.cfg, v, p.loc, qbit);
+                tree.score[p.parent as usize] + if pen != 0.0 { pen + d } else { d }
             };
             sent.push(tree.push(p.loc, p.parent, score, p.ord));
         }
@@ -863,7 +911,7 @@ pub(crate) struct BoundedWs {
     /// (plan id, length) whose route-independent reach and walk rows are held.
     static_rows: Option<(u64, usize)>,
     u: Vec<f64>,
-    costs: StampMap<f64>,
+    exact: ExactCosts,
     /// Viterbi walks materialised in `ub_tree` (node or [`NONE`]).
     walks: StampMap<u32>,
     ub_tree: Tree,
@@ -891,10 +939,15 @@ impl BoundedWs {
             v.resize(n, 0.0);
         }
     }
+}
 
-    fn exact(&mut self, model: &dyn CostModel, step: usize, q: u32, v: u32) -> f64 {
-        costs_exact(&mut self.costs, model, step, q, v)
-    }
+/// Exact step costs of one route: a memo by (step, location), and for
+/// edge-cost models the table of every step's edge costs.
+#[derive(Default)]
+struct ExactCosts {
+    memo: StampMap<f64>,
+    /// `len × edges`, by CSR edge index (edge-cost models only).
+    edge: Vec<f64>,
 }
 
 /// A small open-addressing map from `u64` keys, cleared in O(1) by a

@@ -102,7 +102,8 @@ pub trait CostModel: Sync {
 
     /// Whether a step's cost depends on the previous location too; then
     /// steps after the first cost [`CostModel::edge_cost`] (memoised per
-    /// step and edge), and only the tree engine runs.
+    /// step and edge by the tree engine, tabulated per step by the bounded
+    /// engine).
     fn edge_costs(&self) -> bool {
         false
     }
