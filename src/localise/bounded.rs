@@ -214,6 +214,11 @@ pub struct BoundedPlan<'a> {
     /// costs of every step are tabulated per route, and a location's lower
     /// bound is the least cost of its in-edges.
     edge: bool,
+    /// Per CSR edge (edge-cost models only): source and target location,
+    /// and the target's position.
+    edge_from: Vec<u32>,
+    edge_to: Vec<u32>,
+    edge_to_pos: Vec<u32>,
     fallbacks: AtomicUsize,
     /// Candidates dropped by the bounds (all routes).
     pruned: AtomicUsize,
@@ -288,6 +293,16 @@ impl<'a> BoundedPlan<'a> {
                 .map(|(e, _)| edge_penalty(graph, cfg, src(e), dst(e), qbit) as f32)
                 .collect();
         }
+        let (mut edge_from, mut edge_to) = (Vec::new(), Vec::new());
+        if cost.edge_costs() {
+            for u in 0..n as u32 {
+                for &v in graph.successors(u) {
+                    edge_from.push(u);
+                    edge_to.push(v);
+                }
+            }
+        }
+        let edge_to_pos = edge_to.iter().map(|&v| lay.pos[v as usize]).collect();
         let chain_pen32 = chain_pen
             .clone()
             .map(|v| v.into_iter().map(|x| x as f32).collect());
@@ -309,6 +324,9 @@ impl<'a> BoundedPlan<'a> {
             chain_allow,
             exc_allow,
             edge: cost.edge_costs(),
+            edge_from,
+            edge_to,
+            edge_to_pos,
             fallbacks: AtomicUsize::new(0),
             pruned: AtomicUsize::new(0),
             fail_sentinel: AtomicUsize::new(0),
@@ -395,14 +413,11 @@ impl<'a> BoundedPlan<'a> {
         let row = &mut b.lb[i * n..(i + 1) * n];
         row.fill(f32::INFINITY);
         let ec = &mut b.exact.edge[i * ne..(i + 1) * ne];
-        for u in 0..n as u32 {
-            let e0 = sg.edge_start[u as usize] as usize;
-            for (o, &v) in graph.successors(u).iter().enumerate() {
-                let c = self.cost.edge_cost(i, qp, q, u, v);
-                ec[e0 + o] = c;
-                let p = sg.layout.pos[v as usize] as usize;
-                row[p] = row[p].min(down_f32(c));
-            }
+        self.cost
+            .edge_cost_row(i, qp, q, (&self.edge_from, &self.edge_to), ec);
+        for (&c, &p) in ec.iter().zip(&self.edge_to_pos) {
+            let p = p as usize;
+            row[p] = row[p].min(down_f32(c));
         }
     }
 

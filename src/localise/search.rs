@@ -113,6 +113,22 @@ pub trait CostModel: Sync {
     fn edge_cost(&self, step: usize, _q_prev: u32, q: u32, _u: u32, v: u32) -> f64 {
         self.cost(step, q, v)
     }
+
+    /// [`CostModel::edge_cost`] of every edge `from[e] → to[e]` at step
+    /// `step ≥ 1` into `out[e]`, exactly the same values; a model may
+    /// compute them faster together (the bounded engine tabulates them).
+    fn edge_cost_row(
+        &self,
+        step: usize,
+        q_prev: u32,
+        q: u32,
+        (from, to): (&[u32], &[u32]),
+        out: &mut [f64],
+    ) {
+        for ((o, &u), &v) in out.iter_mut().zip(from).zip(to) {
+            *o = self.edge_cost(step, q_prev, q, u, v);
+        }
+    }
 }
 
 /// Row lower bounds of a cost model (see [`CostModel::bounds`]).

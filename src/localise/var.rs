@@ -308,4 +308,40 @@ impl CostModel for VarCost {
         }
         s
     }
+
+    /// Four edges at a time, each lane summing in [`Self::edge_cost`]'s
+    /// order (so the same values): one edge's sum is a chain of dependent
+    /// additions, and four independent chains overlap.
+    fn edge_cost_row(
+        &self,
+        step: usize,
+        q_prev: u32,
+        q: u32,
+        (from, to): (&[u32], &[u32]),
+        out: &mut [f64],
+    ) {
+        let d = self.dim;
+        let (qn, qp) = (
+            Self::row(&self.q_now, q, d),
+            Self::row(&self.q_prev, q_prev, d),
+        );
+        let mut quads = out.chunks_exact_mut(4);
+        let mut i = 0;
+        for o in &mut quads {
+            let mn: [&[f64]; 4] = std::array::from_fn(|l| Self::row(&self.m_now, to[i + l], d));
+            let mp: [&[f64]; 4] = std::array::from_fn(|l| Self::row(&self.m_prev, from[i + l], d));
+            let mut s = [0.0f64; 4];
+            for k in 0..d {
+                for l in 0..4 {
+                    let e = (qn[k] - mn[l][k]) - (qp[k] - mp[l][k]);
+                    s[l] += e * e;
+                }
+            }
+            o.copy_from_slice(&s);
+            i += 4;
+        }
+        for (j, o) in quads.into_remainder().iter_mut().enumerate() {
+            *o = self.edge_cost(step, q_prev, q, from[i + j], to[i + j]);
+        }
+    }
 }
