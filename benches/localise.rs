@@ -59,11 +59,20 @@ fn bench(c: &mut Criterion) {
     // The VAR(1) localiser (`--method ar`): edge costs, calibrated once on
     // the authors' top-1 paths (not timed).
     let es = area.features("es_s1").expect("features");
-    let cfg = SearchConfig::default();
-    let ar = calibrated_ar(&sg, &area, &[&es], None, &cfg);
-    engines(&mut g, "ar_es_s1_keep100", &|engine| {
-        localise_engine(&sg, &area.routes, None, &ar, &cfg, "ar", engine);
-    });
+    for (name, hard) in [
+        ("ar_es_s1_keep100", false),
+        ("ar_es_s1_turns30_keep100", true),
+    ] {
+        let cfg = SearchConfig {
+            turns: if hard { TurnMode::Hard } else { TurnMode::Off },
+            ..SearchConfig::default()
+        };
+        let t = hard.then_some(&turns);
+        let ar = calibrated_ar(&sg, &area, &[&es], t, &cfg);
+        engines(&mut g, name, &|engine| {
+            localise_engine(&sg, &area.routes, t, &ar, &cfg, "ar", engine);
+        });
+    }
     g.finish();
 }
 

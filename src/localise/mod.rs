@@ -82,7 +82,8 @@ pub fn localise_engine(
     let plan = match engine {
         // With the hard turn constraint the candidate set is small anyway
         // and the tree engine is faster than the bounded engine's dense
-        // passes (measured on Union Square), so it runs there.
+        // passes (measured on Union Square: also for AR's edge costs, 0.37
+        // against 1.40 s), so it runs there.
         Engine::Auto if cfg.turns != TurnMode::Hard => BoundedPlan::new(sg, cost, cfg),
         Engine::Bounded => BoundedPlan::new(sg, cost, cfg),
         Engine::Auto | Engine::Tree => None,
