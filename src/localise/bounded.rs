@@ -401,7 +401,7 @@ impl<'a> BoundedPlan<'a> {
     }
 
     /// For an edge-cost model, step `i ≥ 1`: every edge's exact cost into
-    /// `b.ecost` and, per position, the least cost of its in-edges (rounded
+    /// `b.exact.edge` and, per position, the least cost of its in-edges (rounded
     /// down to `f32`, `+∞` without one) as its lower bound.
     fn edge_rows(&self, query: Query<'_>, i: usize, b: &mut BoundedWs) {
         let sg = self.sg;
