@@ -180,7 +180,8 @@ const BOOSTED: usize = 4;
 /// built again on a normal pool and that copy is sent (batches are
 /// deterministic, so the two are equal; the idle copy finishes in the
 /// background, in cycles nobody wanted), and the next [`BOOSTED`] batches
-/// go straight to the normal pool.
+/// go straight to the normal pool (and so do all while the idle copy still
+/// runs, so idle jobs never pile up).
 fn produce(
     source: Arc<dyn PairSource>,
     plan: Vec<(Vec<usize>, u64)>,
@@ -197,7 +198,18 @@ fn produce(
     };
     let mut normal: Option<Option<rayon::ThreadPool>> = None;
     let mut boosted = 0usize;
+    // An idle-priority batch given up on and still being built: while it
+    // runs, a new idle job would only queue behind it.
+    let mut abandoned: Option<Receiver<Result<Batch, TrainError>>> = None;
     for (locations, seed) in plan {
+        if abandoned
+            .as_ref()
+            .is_some_and(|r| matches!(r.try_recv(), Err(TryRecvError::Empty)))
+        {
+            boosted = boosted.max(1);
+        } else {
+            abandoned = None;
+        }
         let mut on_normal = || {
             let make = || make_batch(source.as_ref(), &locations, k, &spec, seed);
             match normal.get_or_insert_with(|| loader_pool(opts.threads, false)) {
@@ -219,6 +231,7 @@ fn produce(
                         // The consumer waits (or the idle job died): build it now.
                         Err(_) => {
                             boosted = BOOSTED;
+                            abandoned = Some(orx);
                             break on_normal();
                         }
                     }
