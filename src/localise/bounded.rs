@@ -44,12 +44,19 @@
 //!   rules) tells when no descendant of a pruned candidate can exist any
 //!   more; then the kept set is the full one and the quirk is applied
 //!   exactly;
-//! * a walk count per step bounds `n`; at or below `cull_above` the quirk
-//!   cannot fire;
-//! * otherwise a few *sentinels* (pruned candidates of the full search,
-//!   extended every step, the worst retired each step since it may be the
-//!   one dropped) that are worse than every kept candidate show that the
-//!   quirk drops none of ours;
+//! * without the hard turn constraint, `n` is the number of simple paths
+//!   ([`SearchGraph::path_counts`], counted once per graph) less the
+//!   descendants of the candidates the quirk may have dropped so far (each at
+//!   most the most walks from one location), so the quirk is ruled out
+//!   wherever no count in that range triggers it (on Union Square it
+//!   triggers first at 21 locations, n = 13 339); with the hard constraint
+//!   only a walk count bounds `n` (at or below `cull_above` the quirk cannot
+//!   fire);
+//! * otherwise *witnesses* show that the quirk drops none of ours: a few
+//!   genuine candidates of the full search from distinct roots, each
+//!   followed greedily along high bounds ([`Witnesses`]). A drop can take at
+//!   most one of these lineages, so more of them scoring above every kept
+//!   candidate than drops so far is proof;
 //! * failing that, the worst kept candidate is marked *uncertain* (it may be
 //!   gone from the full search), with its descendants; the route falls back
 //!   to the tree engine only if an uncertain candidate reaches the top-k.
@@ -65,15 +72,50 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
 
+use rayon::prelude::*;
+
 use super::golden::AreaGraph;
 use super::search::{
-    CostModel, NONE, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode, Workspace,
-    cull, down_f32, search_route, select_top, turn_penalty,
+    CostModel, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode,
+    Workspace, cull, down_f32, search_route, select_top, turn_penalty,
 };
 use super::simd::dispatch;
 
-/// How many sentinels are kept.
-const SENTINELS: usize = 64;
+/// The most memory the rows shared by an evaluation's routes may take.
+const ROW_CACHE_BYTES: usize = 512 << 20;
+
+/// Lower-bound rows of an evaluation's query locations, shared by its
+/// routes: test routes overlap, so the 20 000 steps of Union Square's 500
+/// routes query only 4 358 distinct locations.
+struct RowCache {
+    /// Query location → slot, or [`NONE`].
+    slot_of: Vec<u32>,
+    /// `slots × n`, by position.
+    rows: Vec<f32>,
+}
+
+/// A route's lower-bound rows: each step's row is the route's own (`own`,
+/// `steps × n`) or a shared one.
+#[derive(Clone, Copy)]
+struct LbRows<'x> {
+    own: &'x [f32],
+    shared: &'x [f32],
+    /// Per step: the shared slot, or [`NONE`] for the own row.
+    slots: &'x [u32],
+    n: usize,
+}
+
+impl<'x> LbRows<'x> {
+    #[inline(always)]
+    fn get(&self, i: usize) -> &'x [f32] {
+        let (s, n) = (self.slots[i] as usize, self.n);
+        if s == NONE as usize {
+            &self.own[i * n..(i + 1) * n]
+        } else {
+            &self.shared[s * n..(s + 1) * n]
+        }
+    }
+}
 
 /// A location numbering in which most edges go from position `p` to `p+1`
 /// (chains of single-successor locations become runs), with the remaining
@@ -227,6 +269,10 @@ pub struct BoundedPlan<'a> {
     fail_bound: AtomicUsize,
     /// Unique per plan (keys the workspace's cached rows).
     id: u64,
+    /// Rows shared by the routes of one evaluation ([`BoundedPlan::share_rows`]).
+    cache: Option<RowCache>,
+    /// The full search's candidate counts without turn rules, where known.
+    counts: Option<&'a PathCounts>,
 }
 
 static PLAN_IDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -332,7 +378,54 @@ impl<'a> BoundedPlan<'a> {
             fail_sentinel: AtomicUsize::new(0),
             fail_bound: AtomicUsize::new(0),
             id: PLAN_IDS.fetch_add(1, AtOrd::Relaxed),
+            cache: None,
+            counts: sg.path_counts(),
         })
+    }
+
+    /// Computes once the lower-bound rows of the query locations of
+    /// `routes`, for all of them to share. Done only where the rows do not
+    /// depend on the step, locations repeat (each row is used 1.5 times or
+    /// more) and the rows fit in [`ROW_CACHE_BYTES`]; otherwise each route
+    /// computes its own, as before. Results are the same either way.
+    pub fn share_rows(mut self, routes: &[Vec<u32>]) -> Self {
+        let n = self.sg.graph.len();
+        if !self.rows.step_free() || n == 0 {
+            return self;
+        }
+        // An edge-cost model uses rows at step 0 only.
+        let steps = if self.edge { 1 } else { usize::MAX };
+        let (mut slot_of, mut queries, mut total) = (Vec::new(), Vec::new(), 0usize);
+        for &q in routes.iter().flat_map(|r| r.iter().take(steps)) {
+            total += 1;
+            let q = q as usize;
+            if q >= slot_of.len() {
+                slot_of.resize(q + 1, NONE);
+            }
+            if slot_of[q] == NONE {
+                slot_of[q] = queries.len() as u32;
+                queries.push(q as u32);
+            }
+        }
+        if queries.len().saturating_mul(n * 4) > ROW_CACHE_BYTES || 3 * queries.len() > 2 * total {
+            return self;
+        }
+        let mut rows = vec![0f32; queries.len() * n];
+        rows.par_chunks_mut(n)
+            .zip(&queries)
+            .for_each(|(out, &q)| self.rows.row(0, q, out));
+        self.cache = Some(RowCache { slot_of, rows });
+        self
+    }
+
+    /// The rows of the route whose per-step slots are `slots`.
+    fn lb_rows<'x>(&'x self, own: &'x [f32], slots: &'x [u32], n: usize) -> LbRows<'x> {
+        LbRows {
+            own,
+            shared: self.cache.as_ref().map_or(&[][..], |c| &c.rows[..]),
+            slots,
+            n,
+        }
     }
 
     /// How many routes so far could not be certified and were re-run on the
@@ -379,12 +472,23 @@ impl<'a> BoundedPlan<'a> {
         let len = query.route.len();
         let b = &mut ws.bounded;
         b.prepare(n, len);
+        b.slots.clear();
         for (i, &q) in query.route.iter().enumerate() {
+            let shared = self
+                .cache
+                .as_ref()
+                .and_then(|c| c.slot_of.get(q as usize).copied())
+                .filter(|&s| s != NONE && !(self.edge && i > 0));
+            if let Some(s) = shared {
+                b.slots.push(s);
+                continue;
+            }
             if self.edge && i > 0 {
                 self.edge_rows(query, i, b);
             } else {
                 self.rows.row(i, q, &mut b.lb[i * n..(i + 1) * n]);
             }
+            b.slots.push(NONE);
         }
         b.qs.clear();
         b.qs.extend((0..len).map(|i| qstate(query.turns, i) as u8));
@@ -566,6 +670,7 @@ impl<'a> BoundedPlan<'a> {
         let slack = 1e-7 * (1.0 + umax);
         let BoundedWs {
             lb,
+            slots,
             g,
             reach,
             unc,
@@ -574,36 +679,29 @@ impl<'a> BoundedPlan<'a> {
             exact,
             cur,
             next,
-            sent,
-            pool,
             top,
+            drops,
+            witnesses,
             ..
         } = b;
+        let rows = self.lb_rows(lb, slots, n);
+        let row0 = rows.get(0);
         cur.clear();
-        sent.clear();
-        pool.clear();
+        drops.clear();
         // The last step at which descendants of pruned candidates may exist
         // (`None`: nothing pruned). Where none can, the kept candidates are
         // the full search's, and its culling is applied exactly.
         let mut dmax: Option<usize> = None;
         let note =
             |d: &mut Option<usize>, r: u16| *d = Some(d.map_or(r as usize, |x| x.max(r as usize)));
-        // Step 0: the roots that pass, and a few pruned ones as sentinels.
+        // Step 0: the roots that pass.
         let q0 = query.route[0];
         for p in 0..n {
             let v = lay.node[p];
             let gp = f64::from(g[p]) + slack;
-            let l = f64::from(lb[p]);
+            let l = f64::from(row0[p]);
             if l > gp {
                 note(&mut dmax, reach[p]);
-                pool.offer(Pend {
-                    parent: NONE,
-                    loc: v,
-                    ord: 0,
-                    score: l,
-                    exact: false,
-                    pri: reach[p],
-                });
                 continue;
             }
             let c = costs_exact(&mut exact.memo, self.cost, 0, q0, v);
@@ -611,20 +709,12 @@ impl<'a> BoundedPlan<'a> {
                 cur.push(tree.push(v, NONE, c, 0));
             } else {
                 note(&mut dmax, reach[p]);
-                pool.offer(Pend {
-                    parent: NONE,
-                    loc: v,
-                    ord: 0,
-                    score: c,
-                    exact: true,
-                    pri: reach[p],
-                });
             }
         }
+        witnesses.start(self, row0, reach, len);
         let mut dropped = n - cur.len();
         unc.clear();
         unc.resize(tree.loc.len(), false);
-        self.adopt(query, 0, tree, exact, pool, sent);
         let mut ranks = Vec::with_capacity(len);
         for i in 0..len {
             let m = i + 1;
@@ -634,30 +724,32 @@ impl<'a> BoundedPlan<'a> {
             // stands as long as none of them reaches the top-k.
             let n_unc = cur.iter().filter(|&&c| unc[c as usize]).count();
             if complete && n_unc == 0 {
-                cull(tree, cur, cfg.kept(cur.len()));
+                let keep = cfg.kept(cur.len());
+                if keep < cur.len() {
+                    drops.push(i);
+                }
+                cull(tree, cur, keep);
             } else {
                 let n_hi = cur.len();
                 let quirk_possible = if complete {
                     (n_hi - n_unc..=n_hi).any(|k| cfg.kept(k) < k)
                 } else {
-                    // At most as many candidates as walks.
-                    walks_n[i] > cfg.cull_above as f64
+                    self.quirk_possible(i, drops, walks_n[i])
                 };
+                if quirk_possible {
+                    drops.push(i);
+                }
                 let worst = cur
                     .iter()
                     .copied()
                     .filter(|&c| !unc[c as usize])
                     .max_by(|&a, &b| tree.cmp(a, b));
                 if let (true, Some(worst)) = (quirk_possible, worst) {
-                    // A sentinel (a candidate of the full search) worse than
-                    // every certain kept candidate shows the quirk cannot
-                    // hit one; otherwise the worst is marked.
+                    // Each earlier possible drop may have taken one witness
+                    // lineage; one more witness worse than every certain
+                    // kept candidate shows this drop takes none of ours.
                     let certified = !complete
-                        && sent
-                            .iter()
-                            .copied()
-                            .max_by(|&a, &b| tree.cmp(a, b))
-                            .is_some_and(|s| tree.cmp(s, worst) == std::cmp::Ordering::Greater);
+                        && witnesses.worse_than(tree.score[worst as usize]) > drops.len() - 1;
                     if !certified {
                         unc[worst as usize] = true;
                     }
@@ -684,13 +776,9 @@ impl<'a> BoundedPlan<'a> {
                 break;
             }
             let qbit = query.turns.get(m - 1).copied();
-            let (gi, li, oki) = (
-                &g[m * n..(m + 1) * n],
-                &lb[m * n..(m + 1) * n],
-                &reach[m * n..],
-            );
+            let (gi, li, oki) = (&g[m * n..(m + 1) * n], rows.get(m), &reach[m * n..]);
             next.clear();
-            pool.clear();
+            witnesses.step(self, li, oki, len, qbit);
             for &c in cur.iter() {
                 let ci = c as usize;
                 let v = tree.loc[ci];
@@ -702,18 +790,9 @@ impl<'a> BoundedPlan<'a> {
                     let p2 = lay.pos[s as usize] as usize;
                     let gp = f64::from(gi[p2]) + slack;
                     let lower = base + (penalty + f64::from(li[p2]));
-                    let pend = |score: f64, exact: bool| Pend {
-                        parent: c,
-                        loc: s,
-                        ord: o as u8,
-                        score,
-                        exact,
-                        pri: oki[p2],
-                    };
                     if lower > gp {
                         note(&mut dmax, oki[p2]);
                         dropped += 1;
-                        pool.offer(pend(lower, false));
                         continue;
                     }
                     let d = self.step_exact(exact, m, query, v, o, s);
@@ -723,7 +802,6 @@ impl<'a> BoundedPlan<'a> {
                     } else {
                         note(&mut dmax, oki[p2]);
                         dropped += 1;
-                        pool.offer(pend(sc, true));
                     }
                 }
             }
@@ -731,126 +809,123 @@ impl<'a> BoundedPlan<'a> {
             for &c in next.iter() {
                 unc[c as usize] = unc[tree.parent[c as usize] as usize];
             }
-            // Sentinels: all but the worst go on (the worst may be the one
-            // the quirk drops).
-            if let Some(worst) = sent.iter().copied().max_by(|&a, &b| tree.cmp(a, b)) {
-                for &c in sent.iter() {
-                    if c == worst {
-                        continue;
-                    }
-                    let ci = c as usize;
-                    let v = tree.loc[ci];
-                    let base = tree.score[ci];
-                    let e0 = sg.edge_start[v as usize] as usize;
-                    for (o, &s) in graph.successors(v).iter().enumerate() {
-                        if (sg.back_dist[e0 + o] as usize) < m && tree.on_path(c, s) {
-                            continue;
-                        }
-                        let pen = edge_penalty(graph, cfg, v, s, qbit);
-                        if pen.is_infinite() {
-                            continue;
-                        }
-                        let d = self.step_exact(exact, m, query, v, o, s);
-                        let sc = base + if pen != 0.0 { pen + d } else { d };
-                        let p2 = lay.pos[s as usize] as usize;
-                        pool.offer(Pend {
-                            parent: c,
-                            loc: s,
-                            ord: o as u8,
-                            score: sc,
-                            exact: true,
-                            pri: oki[p2],
-                        });
-                    }
-                }
-            }
-            self.adopt(query, m, tree, exact, pool, sent);
             std::mem::swap(cur, next);
         }
         self.pruned.fetch_add(dropped, AtOrd::Relaxed);
         Some(ranks)
     }
 
-    /// Makes the pooled candidates the new sentinels (scoring them exactly).
-    fn adopt(
-        &self,
-        query: Query<'_>,
-        step: usize,
-        tree: &mut super::search::Tree,
-        exact: &mut ExactCosts,
-        pool: &mut Pool,
-        sent: &mut Vec<u32>,
-    ) {
-        sent.clear();
-        for p in std::mem::take(&mut pool.items) {
-            let score = if p.exact {
-                p.score
-            } else if p.parent == NONE {
-                costs_exact(&mut exact.memo, self.cost, step, query.route[step], p.loc)
-            } else {
-                let v = tree.loc[p.parent as usize];
-                let d = self.step_exact(exact, step, query, v, p.ord as usize, p.loc);
-                let qbit = query.turns.get(step - 1).copied();
-                let pen = edge_penalty(self.sg.graph, &self.cfg, v, p.loc, qbit);
-                tree.score[p.parent as usize] + if pen != 0.0 { pen + d } else { d }
-            };
-            sent.push(tree.push(p.loc, p.parent, score, p.ord));
+    /// Whether the floor quirk may drop a candidate of the full search at
+    /// step `i`, when pruning hides how many there are. Without the hard
+    /// turn constraint the full search's candidates are the simple paths
+    /// (counted once per graph, [`SearchGraph::path_counts`]) less the
+    /// descendants of those the quirk may have dropped at the steps in
+    /// `drops` (each at most the most walks from one location). Otherwise
+    /// only `walks`, the number of walks, bounds the count.
+    fn quirk_possible(&self, i: usize, drops: &[usize], walks: f64) -> bool {
+        let cfg = &self.cfg;
+        let counts = match (&self.counts, cfg.turns) {
+            (Some(c), TurnMode::Off | TurnMode::Soft(_)) if i < c.paths.len() => c,
+            // At most as many candidates as walks.
+            _ => return walks > cfg.cull_above as f64,
+        };
+        let hi = counts.paths[i];
+        let lost: u64 = drops
+            .iter()
+            .map(|&d| counts.max_walks[i - d])
+            .fold(0u64, u64::saturating_add);
+        let lo = hi.saturating_sub(lost);
+        if hi - lo > 1 << 16 {
+            return true;
         }
+        (lo..=hi).any(|k| cfg.kept(k as usize) < k as usize)
     }
 }
 
-/// A pruned candidate offered as a sentinel.
-#[derive(Debug, Clone, Copy)]
-struct Pend {
-    parent: u32,
-    loc: u32,
-    ord: u8,
-    /// Exact score, or a lower bound of it when `!exact`.
-    score: f64,
-    exact: bool,
-    /// The last step a walk from here can reach.
-    pri: u16,
-}
+/// How many witness lineages are followed.
+const WITNESSES: usize = 256;
 
-/// The sentinel offers of one step: keeps the [`SENTINELS`] best, those
-/// that can go on longest first, then the highest scores (the likeliest to
-/// stay worse than every kept candidate).
+/// Witnesses for the floor quirk: a few genuine candidates of the full
+/// search with high scores, each followed greedily (the successor with the
+/// highest lower bound that can still reach the last step). Their scores are
+/// only lower bounds (sums of row bounds and penalties), which is all a
+/// witness needs: the quirk drops the full search's worst candidate, so one
+/// witness scoring above every kept candidate shows that the drop missed
+/// them. A drop can take at most one lineage (they are distinct paths).
 #[derive(Default)]
-struct Pool {
-    items: Vec<Pend>,
-    /// Index of the weakest item once full.
-    min: usize,
+struct Witnesses {
+    /// Each lineage's path (oldest first) and score bound; dead ones are
+    /// removed.
+    paths: Vec<(Vec<u32>, f64)>,
 }
 
-impl Pool {
-    fn key(p: &Pend) -> (u16, f64) {
-        (p.pri, p.score)
-    }
-
-    fn clear(&mut self) {
-        self.items.clear();
-    }
-
-    fn recompute_min(&mut self) {
-        let mut m = 0;
-        for (i, x) in self.items.iter().enumerate() {
-            if Self::key(x) < Self::key(&self.items[m]) {
-                m = i;
-            }
+impl Witnesses {
+    /// The roots: the [`WITNESSES`] highest bounds among locations from
+    /// which a walk reaches the last step.
+    fn start(&mut self, plan: &BoundedPlan<'_>, row0: &[f32], reach: &[u16], len: usize) {
+        let lay = &plan.sg.layout;
+        let mut roots: Vec<(f32, u32)> = (0..row0.len())
+            .filter(|&p| reach[p] as usize + 1 >= len)
+            .map(|p| (row0[p], p as u32))
+            .collect();
+        let k = WITNESSES.min(roots.len());
+        if k < roots.len() {
+            roots.select_nth_unstable_by(k, |a, b| b.0.total_cmp(&a.0));
         }
-        self.min = m;
+        let mut old = std::mem::take(&mut self.paths);
+        old.resize_with(k, Default::default);
+        for ((path, score), &(l, p)) in old.iter_mut().zip(&roots[..k]) {
+            path.clear();
+            path.push(lay.node[p as usize]);
+            *score = f64::from(l);
+        }
+        self.paths = old;
     }
 
-    fn offer(&mut self, p: Pend) {
-        if self.items.len() < SENTINELS {
-            self.items.push(p);
-            if self.items.len() == SENTINELS {
-                self.recompute_min();
+    /// Extends every lineage one step (`row` the step's bounds, `reach` its
+    /// reach row, `qbit` its query turn bit); a lineage with no way on ends.
+    fn step(
+        &mut self,
+        plan: &BoundedPlan<'_>,
+        row: &[f32],
+        reach: &[u16],
+        len: usize,
+        qbit: Option<bool>,
+    ) {
+        let sg = plan.sg;
+        let graph = sg.graph;
+        let lay = &sg.layout;
+        self.paths.retain_mut(|(path, score)| {
+            let v = *path.last().expect("lineages are never empty");
+            let mut best: Option<(f64, u32)> = None;
+            for &s in graph.successors(v) {
+                let p = lay.pos[s as usize] as usize;
+                if (reach[p] as usize) + 1 < len || path.contains(&s) {
+                    continue;
+                }
+                let pen = edge_penalty(graph, &plan.cfg, v, s, qbit);
+                if pen.is_infinite() {
+                    continue;
+                }
+                let x = pen + f64::from(row[p]);
+                if best.is_none_or(|(b, _)| x > b) {
+                    best = Some((x, s));
+                }
             }
-        } else if Self::key(&p) > Self::key(&self.items[self.min]) {
-            self.items[self.min] = p;
-            self.recompute_min();
-        }
+            match best {
+                Some((x, s)) => {
+                    path.push(s);
+                    *score += x;
+                    true
+                }
+                None => false,
+            }
+        });
+    }
+
+    /// How many lineages score above `score` (strictly, by their bounds).
+    fn worse_than(&self, score: f64) -> usize {
+        self.paths.iter().filter(|(_, s)| *s > score).count()
     }
 }
 
@@ -901,8 +976,11 @@ fn same_path(tree: &Tree, mut a: u32, mut b: u32) -> bool {
 /// Buffers of the bounded engine (inside [`Workspace`]).
 #[derive(Default)]
 pub(crate) struct BoundedWs {
-    /// Lower bounds, `len × n`, by position.
+    /// Lower bounds, `len × n`, by position (the steps whose row is not
+    /// shared).
     lb: Vec<f32>,
+    /// Per step: the shared row's slot, or [`NONE`] (the row is in `lb`).
+    slots: Vec<u32>,
     /// `g_i` rounded up to `f32`, `len × n`.
     g: Vec<f32>,
     /// The last step a walk from here can reach (turn rules kept), `len × n`.
@@ -934,8 +1012,9 @@ pub(crate) struct BoundedWs {
     pool_ub: Vec<u32>,
     cur: Vec<u32>,
     next: Vec<u32>,
-    sent: Vec<u32>,
-    pool: Pool,
+    /// Steps at which the floor quirk may have dropped a candidate.
+    drops: Vec<usize>,
+    witnesses: Witnesses,
     top: Vec<u32>,
 }
 
@@ -1112,6 +1191,7 @@ fn viterbi_body(
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
+        slots,
         bp,
         fa,
         fb,
@@ -1126,7 +1206,8 @@ fn viterbi_body(
     cands.clear();
     cand_start.clear();
     cand_start.push(0);
-    fa.copy_from_slice(&lb[..n]);
+    let rows = plan.lb_rows(lb, slots, n);
+    fa.copy_from_slice(rows.get(0));
     smallest(fa, k, cands);
     cand_start.push(cands.len());
     if dynamic {
@@ -1161,7 +1242,7 @@ fn viterbi_body(
             std::mem::swap(ca, cb);
         }
         let pen = &plan.chain_pen32[qk][..n];
-        let li = &lb[i * n..(i + 1) * n];
+        let li = rows.get(i);
         let bpi = &mut bp[i * n..(i + 1) * n];
         fb[0] = f32::INFINITY;
         for (((o, &f), &pe), &l) in fb[1..n]
@@ -1198,6 +1279,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
+        slots,
         g,
         reach,
         ga,
@@ -1206,6 +1288,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
         u,
         ..
     } = b;
+    let rows = plan.lb_rows(lb, slots, n);
     // No pruning at or before the last step whose U is unknown.
     let inf_until = u.iter().rposition(|x| !x.is_finite());
     let last = len - 1;
@@ -1244,7 +1327,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             continue;
         }
         let ui = u[i];
-        let l1 = &lb[(i + 1) * n..(i + 2) * n];
+        let l1 = rows.get(i + 1);
         let pen = &plan.chain_pen[qk];
         let gi = &mut g[i * n..(i + 1) * n];
         for ((((o, out), &gx), &l), &pe) in gb[..n - 1]

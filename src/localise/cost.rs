@@ -48,6 +48,10 @@ impl RowBounds for ExactPairRows<'_> {
             *o = super::search::down_f32(self.pair.cost(q, v));
         }
     }
+
+    fn step_free(&self) -> bool {
+        true
+    }
 }
 
 /// Several descriptor pairs, each divided by its own scale and summed:
@@ -130,6 +134,10 @@ impl RowBounds for FusedRows<'_> {
             *o *= shrink;
         }
     }
+
+    fn step_free(&self) -> bool {
+        self.parts.iter().all(|p| p.step_free())
+    }
 }
 
 /// No descriptors at all: every step costs 0, so only the turn constraint
@@ -152,5 +160,9 @@ struct ZeroRows;
 impl RowBounds for ZeroRows {
     fn row(&self, _step: usize, _q: u32, out: &mut [f32]) {
         out.fill(0.0);
+    }
+
+    fn step_free(&self) -> bool {
+        true
     }
 }

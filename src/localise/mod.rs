@@ -87,7 +87,8 @@ pub fn localise_engine(
         Engine::Auto if cfg.turns != TurnMode::Hard => BoundedPlan::new(sg, cost, cfg),
         Engine::Bounded => BoundedPlan::new(sg, cost, cfg),
         Engine::Auto | Engine::Tree => None,
-    };
+    }
+    .map(|p| p.share_rows(&routes.routes));
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -131,7 +132,7 @@ pub fn top1_paths(
     cost: &dyn CostModel,
     cfg: &SearchConfig,
 ) -> Vec<Vec<u32>> {
-    let plan = BoundedPlan::new(sg, cost, cfg);
+    let plan = BoundedPlan::new(sg, cost, cfg).map(|p| p.share_rows(&routes.routes));
     routes
         .routes
         .par_iter()

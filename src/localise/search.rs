@@ -136,6 +136,13 @@ pub trait RowBounds: Sync {
     /// Writes the lower bound of every position into `out` (its length is
     /// the number of locations).
     fn row(&self, step: usize, q: u32, out: &mut [f32]);
+
+    /// Whether [`RowBounds::row`] ignores `step` (a query location's row is
+    /// then the same at every step, so an evaluation can share it between
+    /// routes).
+    fn step_free(&self) -> bool {
+        false
+    }
 }
 
 /// The default [`RowBounds`]: exact costs, rounded down to `f32`.
@@ -284,7 +291,25 @@ pub struct SearchGraph<'g> {
     pub(crate) edge_start: Vec<u32>,
     /// Chain layout for the bounded engine's vectorised passes.
     pub(crate) layout: Layout,
+    /// Up to which length [`SearchGraph::path_counts`] counts.
+    max_len: usize,
+    counts: std::sync::OnceLock<Option<PathCounts>>,
 }
+
+/// How many candidates the full search (no culling, no turn rules) has at
+/// each step, and how many walks at most start from one location: the
+/// bounded engine's exact check of the culling formula's floor quirk.
+pub(crate) struct PathCounts {
+    /// `paths[i]`: the simple directed paths of `i + 1` locations.
+    pub(crate) paths: Vec<u64>,
+    /// `max_walks[j]`: the most walks of `j` edges from any one location
+    /// (saturating).
+    pub(crate) max_walks: Vec<u64>,
+}
+
+/// The most path-tree nodes [`SearchGraph::path_counts`] visits before it
+/// gives up (the counts are then unknown and the engine uses walk counts).
+const PATH_COUNT_BUDGET: u64 = 50_000_000;
 
 impl<'g> SearchGraph<'g> {
     /// Precomputes back distances up to `max_len` edges (the route length).
@@ -340,7 +365,19 @@ impl<'g> SearchGraph<'g> {
             back_dist,
             edge_start,
             layout,
+            max_len,
+            counts: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The full search's candidate counts (computed on first use, by a
+    /// depth-first walk over every simple path of up to the route length,
+    /// in parallel over start locations), or `None` for a graph with more
+    /// than [`PATH_COUNT_BUDGET`] of them.
+    pub(crate) fn path_counts(&self) -> Option<&PathCounts> {
+        self.counts
+            .get_or_init(|| count_paths(self.graph, self.max_len))
+            .as_ref()
     }
 
     /// The graph searched.
@@ -505,6 +542,11 @@ pub(crate) fn turn_penalty(
     let Some(q) = qbit else {
         return Some(0.0);
     };
+    if cfg.turns == TurnMode::Off {
+        // Bits may be given without a constraint (one turn file serves
+        // every configuration); the headings then need not be looked up.
+        return Some(0.0);
+    }
     let differs = turn_bit(graph.yaw(v), graph.yaw(s), cfg.turn_threshold_deg) != q;
     match cfg.turns {
         TurnMode::Hard if differs => None,
@@ -566,4 +608,79 @@ pub(crate) fn select_top(tree: &Tree, cur: &[u32], k: usize, top: &mut Vec<u32>)
             .unwrap_or(top.len());
         top.insert(at, c);
     }
+}
+
+/// Counts simple paths by length (see [`PathCounts`]).
+fn count_paths(graph: &AreaGraph, max_len: usize) -> Option<PathCounts> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicU64, Ordering as AtOrd};
+    let n = graph.len();
+    if max_len == 0 {
+        return Some(PathCounts {
+            paths: Vec::new(),
+            max_walks: vec![1],
+        });
+    }
+    let visited = AtomicU64::new(0);
+    let per_root = (0..n as u32)
+        .into_par_iter()
+        .map_init(
+            || (vec![false; n], Vec::new()),
+            |(on, stack), root| {
+                let mut counts = vec![0u64; max_len];
+                // Depth-first over (location, depth, next successor index).
+                stack.clear();
+                stack.push((root, 0usize, 0usize));
+                on[root as usize] = true;
+                counts[0] += 1;
+                let mut nodes = 1u64;
+                while let Some(top) = stack.last_mut() {
+                    let (v, depth, k) = *top;
+                    let succ = graph.successors(v);
+                    if depth + 1 >= max_len || k >= succ.len() {
+                        on[v as usize] = false;
+                        stack.pop();
+                        continue;
+                    }
+                    top.2 += 1;
+                    let s = succ[k];
+                    if on[s as usize] {
+                        continue;
+                    }
+                    on[s as usize] = true;
+                    counts[depth + 1] += 1;
+                    nodes += 1;
+                    if nodes > PATH_COUNT_BUDGET {
+                        on.fill(false);
+                        return None;
+                    }
+                    stack.push((s, depth + 1, 0));
+                }
+                let total = visited.fetch_add(nodes, AtOrd::Relaxed) + nodes;
+                (total <= PATH_COUNT_BUDGET).then_some(counts)
+            },
+        )
+        .collect::<Option<Vec<Vec<u64>>>>()?;
+    let mut paths = vec![0u64; max_len];
+    for c in &per_root {
+        for (p, &x) in paths.iter_mut().zip(c) {
+            *p += x;
+        }
+    }
+    // Walks of j edges from each location, j = 0..max_len.
+    let mut w = vec![1u64; n];
+    let mut max_walks = vec![1u64];
+    for _ in 1..max_len {
+        let next: Vec<u64> = (0..n as u32)
+            .map(|v| {
+                graph
+                    .successors(v)
+                    .iter()
+                    .fold(0u64, |a, &s| a.saturating_add(w[s as usize]))
+            })
+            .collect();
+        w = next;
+        max_walks.push(w.iter().copied().max().unwrap_or(0));
+    }
+    Some(PathCounts { paths, max_walks })
 }

@@ -101,6 +101,10 @@ impl RowBounds for EuclidRows<'_> {
             euclid(x, nx, &self.tmap, &self.norms, self.n, out, 1e-5);
         }
     }
+
+    fn step_free(&self) -> bool {
+        true
+    }
 }
 
 dispatch!(euclid, euclid_avx2, euclid_body, (x: &[f32], nx: f32, tmap: &[f32], norms: &[f32], n: usize, out: &mut [f32], rel: f32));
@@ -197,6 +201,10 @@ impl RowBounds for HammingRows<'_> {
                 *o = (x ^ w).count_ones() as f32;
             }
         }
+    }
+
+    fn step_free(&self) -> bool {
+        true
     }
 }
 
