@@ -170,6 +170,9 @@ proptest! {
         let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
         let plan = BoundedPlan::new(&sg, &cost, &c.cfg).expect("keep >= 100 uses the bounded engine");
+        // Half the cases share rows between routes (the route twice, so its
+        // locations repeat and the rows are shared).
+        let plan = if c.walk.len() % 2 == 0 { plan.share_rows(&[route.clone(), route.clone()]) } else { plan };
         let mut ws = Workspace::default();
         ws.record_tops = true;
         let got = plan.search_route(q, &mut ws);

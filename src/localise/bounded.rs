@@ -242,13 +242,20 @@ pub struct BoundedPlan<'a> {
     rows: Box<dyn RowBounds + 'a>,
     cfg: SearchConfig,
     /// Per turn-bit state (no bit, 0, 1): the penalty of the chain edge
-    /// leaving each position (`+∞`: no chain edge, or forbidden).
-    chain_pen: [Vec<f64>; 3],
+    /// leaving each position (`+∞`: no chain edge, or forbidden), to the
+    /// nearest `f32` for the Viterbi pass.
     chain_pen32: [Vec<f32>; 3],
-    /// The same for the other edges (indexed like `Layout::exc`, and for
-    /// `exc_in` by position in that list).
-    exc_pen: [Vec<f64>; 3],
+    /// The same for the other edges, indexed like `Layout::exc_in`.
     exc_in_pen32: [Vec<f32>; 3],
+    /// The chain and other-edge (`Layout::exc` order) penalties rounded down
+    /// to `f32`: the backward pass subtracts them, so its values stay upper
+    /// bounds.
+    chain_pen_dn: [Vec<f32>; 3],
+    exc_pen_dn: [Vec<f32>; 3],
+    /// The other edges as separate arrays: by target ([`Layout::exc_in`])
+    /// and by source ([`Layout::exc`]).
+    exc_in_soa: ExcSoa,
+    exc_soa: ExcSoa,
     /// Whether each chain edge / other edge is allowed (penalty finite).
     chain_allow: [Vec<u8>; 3],
     exc_allow: [Vec<bool>; 3],
@@ -273,6 +280,9 @@ pub struct BoundedPlan<'a> {
     cache: Option<RowCache>,
     /// The full search's candidate counts without turn rules, where known.
     counts: Option<&'a PathCounts>,
+    /// Every count up to the largest of `counts` at which the culling
+    /// formula drops one (ascending).
+    quirk_counts: Vec<u64>,
 }
 
 static PLAN_IDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -349,6 +359,11 @@ impl<'a> BoundedPlan<'a> {
             }
         }
         let edge_to_pos = edge_to.iter().map(|&v| lay.pos[v as usize]).collect();
+        let counts = sg.path_counts();
+        let most = counts.map_or(0, |c| c.paths.iter().copied().max().unwrap_or(0));
+        let quirk_counts = (0..=most)
+            .filter(|&k| cfg.kept(k as usize) < k as usize)
+            .collect();
         let chain_pen32 = chain_pen
             .clone()
             .map(|v| v.into_iter().map(|x| x as f32).collect());
@@ -358,14 +373,33 @@ impl<'a> BoundedPlan<'a> {
         let exc_allow = exc_pen
             .clone()
             .map(|v| v.into_iter().map(f64::is_finite).collect());
+        let down = |v: &Vec<f64>| v.iter().map(|&x| down_f32(x)).collect::<Vec<f32>>();
+        let chain_pen_dn = [
+            down(&chain_pen[0]),
+            down(&chain_pen[1]),
+            down(&chain_pen[2]),
+        ];
+        let exc_pen_dn = [down(&exc_pen[0]), down(&exc_pen[1]), down(&exc_pen[2])];
+        let exc_in_soa = ExcSoa {
+            from: lay.exc_in.iter().map(|(e, _)| e.from).collect(),
+            to: lay.exc_in.iter().map(|(e, _)| e.to).collect(),
+            code: lay.exc_in.iter().map(|&(_, c)| c).collect(),
+        };
+        let exc_soa = ExcSoa {
+            from: lay.exc.iter().map(|e| e.from).collect(),
+            to: lay.exc.iter().map(|e| e.to).collect(),
+            code: Vec::new(),
+        };
         Some(BoundedPlan {
             sg,
             cost,
+            chain_pen_dn,
+            exc_pen_dn,
+            exc_in_soa,
+            exc_soa,
             rows: cost.bounds(&lay.node),
             cfg: *cfg,
-            chain_pen,
             chain_pen32,
-            exc_pen,
             exc_in_pen32,
             chain_allow,
             exc_allow,
@@ -379,10 +413,10 @@ impl<'a> BoundedPlan<'a> {
             fail_bound: AtomicUsize::new(0),
             id: PLAN_IDS.fetch_add(1, AtOrd::Relaxed),
             cache: None,
-            counts: sg.path_counts(),
+            counts,
+            quirk_counts,
         })
     }
-
     /// Computes once the lower-bound rows of the query locations of
     /// `routes`, for all of them to share. Done only where the rows do not
     /// depend on the step, locations repeat (each row is used 1.5 times or
@@ -711,7 +745,14 @@ impl<'a> BoundedPlan<'a> {
                 note(&mut dmax, reach[p]);
             }
         }
-        witnesses.start(self, row0, reach, len);
+        witnesses.reset();
+        let wcx = WitnessCtx {
+            plan: self,
+            rows,
+            reach,
+            turns: query.turns,
+            len,
+        };
         let mut dropped = n - cur.len();
         unc.clear();
         unc.resize(tree.loc.len(), false);
@@ -748,8 +789,10 @@ impl<'a> BoundedPlan<'a> {
                     // Each earlier possible drop may have taken one witness
                     // lineage; one more witness worse than every certain
                     // kept candidate shows this drop takes none of ours.
-                    let certified = !complete
-                        && witnesses.worse_than(tree.score[worst as usize]) > drops.len() - 1;
+                    let certified = !complete && {
+                        witnesses.ensure(&wcx, i);
+                        witnesses.worse_than(tree.score[worst as usize]) > drops.len() - 1
+                    };
                     if !certified {
                         unc[worst as usize] = true;
                     }
@@ -778,7 +821,7 @@ impl<'a> BoundedPlan<'a> {
             let qbit = query.turns.get(m - 1).copied();
             let (gi, li, oki) = (&g[m * n..(m + 1) * n], rows.get(m), &reach[m * n..]);
             next.clear();
-            witnesses.step(self, li, oki, len, qbit);
+            witnesses.step(&wcx, m);
             for &c in cur.iter() {
                 let ci = c as usize;
                 let v = tree.loc[ci];
@@ -835,84 +878,153 @@ impl<'a> BoundedPlan<'a> {
             .map(|&d| counts.max_walks[i - d])
             .fold(0u64, u64::saturating_add);
         let lo = hi.saturating_sub(lost);
-        if hi - lo > 1 << 16 {
-            return true;
-        }
-        (lo..=hi).any(|k| cfg.kept(k as usize) < k as usize)
+        // The first count at or above `lo` that the quirk hits.
+        let k = self.quirk_counts.partition_point(|&x| x < lo);
+        self.quirk_counts.get(k).is_some_and(|&x| x <= hi)
     }
 }
 
 /// How many witness lineages are followed.
-const WITNESSES: usize = 256;
+const WITNESSES: usize = 32;
+
+/// How many path-tree nodes one witness's depth-first search may visit.
+const WITNESS_BUDGET: usize = 256;
 
 /// Witnesses for the floor quirk: a few genuine candidates of the full
-/// search with high scores, each followed greedily (the successor with the
-/// highest lower bound that can still reach the last step). Their scores are
-/// only lower bounds (sums of row bounds and penalties), which is all a
-/// witness needs: the quirk drops the full search's worst candidate, so one
-/// witness scoring above every kept candidate shows that the drop missed
-/// them. A drop can take at most one lineage (they are distinct paths).
+/// search with high scores, from distinct roots. They start (lazily, at the
+/// first step that needs them) as the deepest-first search along the
+/// highest bounds from the roots with the highest bounds, and then follow
+/// the successor with the highest bound that can still reach the last
+/// step. Their scores are only lower bounds (sums of row bounds and
+/// penalties), which is all a witness needs: the quirk drops the full
+/// search's worst candidate, so a witness scoring above every kept
+/// candidate shows that the drop missed them. A drop can take at most one
+/// lineage (they are distinct paths at every step).
 #[derive(Default)]
 struct Witnesses {
     /// Each lineage's path (oldest first) and score bound; dead ones are
     /// removed.
     paths: Vec<(Vec<u32>, f64)>,
+    started: bool,
+}
+
+/// What the witnesses read: the route's bounds, reach rows and turn bits.
+struct WitnessCtx<'x, 'a> {
+    plan: &'x BoundedPlan<'a>,
+    rows: LbRows<'x>,
+    /// `len × n`.
+    reach: &'x [u16],
+    turns: &'x [bool],
+    len: usize,
+}
+
+impl WitnessCtx<'_, '_> {
+    /// The ways on from `v` into step `m`: (penalty + bound, successor) of
+    /// every allowed successor not on `path` that can reach the last step.
+    fn ways(&self, path: &[u32], v: u32, m: usize, out: &mut Vec<(f64, u32)>) {
+        let sg = self.plan.sg;
+        let n = sg.graph.len();
+        let row = self.rows.get(m);
+        let qbit = self.turns.get(m - 1).copied();
+        out.clear();
+        for &s in sg.graph.successors(v) {
+            let p = sg.layout.pos[s as usize] as usize;
+            if (self.reach[m * n + p] as usize) + 1 < self.len || path.contains(&s) {
+                continue;
+            }
+            let pen = edge_penalty(sg.graph, &self.plan.cfg, v, s, qbit);
+            if pen.is_finite() {
+                out.push((pen + f64::from(row[p]), s));
+            }
+        }
+    }
 }
 
 impl Witnesses {
-    /// The roots: the [`WITNESSES`] highest bounds among locations from
-    /// which a walk reaches the last step.
-    fn start(&mut self, plan: &BoundedPlan<'_>, row0: &[f32], reach: &[u16], len: usize) {
-        let lay = &plan.sg.layout;
-        let mut roots: Vec<(f32, u32)> = (0..row0.len())
-            .filter(|&p| reach[p] as usize + 1 >= len)
-            .map(|p| (row0[p], p as u32))
-            .collect();
-        let k = WITNESSES.min(roots.len());
-        if k < roots.len() {
-            roots.select_nth_unstable_by(k, |a, b| b.0.total_cmp(&a.0));
-        }
-        let mut old = std::mem::take(&mut self.paths);
-        old.resize_with(k, Default::default);
-        for ((path, score), &(l, p)) in old.iter_mut().zip(&roots[..k]) {
-            path.clear();
-            path.push(lay.node[p as usize]);
-            *score = f64::from(l);
-        }
-        self.paths = old;
+    fn reset(&mut self) {
+        self.started = false;
+        self.paths.clear();
     }
 
-    /// Extends every lineage one step (`row` the step's bounds, `reach` its
-    /// reach row, `qbit` its query turn bit); a lineage with no way on ends.
-    fn step(
-        &mut self,
-        plan: &BoundedPlan<'_>,
-        row: &[f32],
-        reach: &[u16],
-        len: usize,
-        qbit: Option<bool>,
-    ) {
-        let sg = plan.sg;
-        let graph = sg.graph;
-        let lay = &sg.layout;
+    /// Starts the lineages at step `i` if not yet started.
+    fn ensure(&mut self, cx: &WitnessCtx<'_, '_>, i: usize) {
+        if self.started {
+            return;
+        }
+        self.started = true;
+        let lay = &cx.plan.sg.layout;
+        let n = lay.node.len();
+        let row0 = cx.rows.get(0);
+        let mut roots: Vec<(f32, u32)> = (0..n)
+            .filter(|&p| cx.reach[p] as usize + 1 >= cx.len)
+            .map(|p| (row0[p], p as u32))
+            .collect();
+        // Roots beyond the best few are seldom reached: select, then sort.
+        let order = |a: &(f32, u32), b: &(f32, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+        let head = (4 * WITNESSES).min(roots.len());
+        if head < roots.len() {
+            roots.select_nth_unstable_by(head, order);
+            roots.truncate(head);
+        }
+        roots.sort_unstable_by(order);
+        let mut ways = Vec::new();
+        for &(l, p) in &roots {
+            if self.paths.len() == WITNESSES {
+                break;
+            }
+            let mut path = vec![lay.node[p as usize]];
+            let mut budget = WITNESS_BUDGET;
+            if let Some(score) =
+                Self::deepen(cx, &mut path, f64::from(l), i, &mut budget, &mut ways)
+            {
+                self.paths.push((path, score));
+            }
+        }
+    }
+
+    /// Extends `path` (score bound `score`) to `i + 1` locations, trying
+    /// the highest bounds first; `None` when the budget runs out first.
+    fn deepen(
+        cx: &WitnessCtx<'_, '_>,
+        path: &mut Vec<u32>,
+        score: f64,
+        i: usize,
+        budget: &mut usize,
+        ways: &mut Vec<(f64, u32)>,
+    ) -> Option<f64> {
+        let m = path.len();
+        if m > i {
+            return Some(score);
+        }
+        if *budget == 0 {
+            return None;
+        }
+        *budget -= 1;
+        let v = *path.last().expect("never empty");
+        cx.ways(path, v, m, ways);
+        let mut here = std::mem::take(ways);
+        here.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+        for &(x, s) in &here {
+            path.push(s);
+            if let Some(sc) = Self::deepen(cx, path, score + x, i, budget, ways) {
+                return Some(sc);
+            }
+            path.pop();
+        }
+        None
+    }
+
+    /// Extends every started lineage into step `m`; a lineage with no way
+    /// on ends.
+    fn step(&mut self, cx: &WitnessCtx<'_, '_>, m: usize) {
+        if !self.started {
+            return;
+        }
+        let mut ways = Vec::new();
         self.paths.retain_mut(|(path, score)| {
             let v = *path.last().expect("lineages are never empty");
-            let mut best: Option<(f64, u32)> = None;
-            for &s in graph.successors(v) {
-                let p = lay.pos[s as usize] as usize;
-                if (reach[p] as usize) + 1 < len || path.contains(&s) {
-                    continue;
-                }
-                let pen = edge_penalty(graph, &plan.cfg, v, s, qbit);
-                if pen.is_infinite() {
-                    continue;
-                }
-                let x = pen + f64::from(row[p]);
-                if best.is_none_or(|(b, _)| x > b) {
-                    best = Some((x, s));
-                }
-            }
-            match best {
+            cx.ways(path, v, m, &mut ways);
+            match ways.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)) {
                 Some((x, s)) => {
                     path.push(s);
                     *score += x;
@@ -991,14 +1103,13 @@ pub(crate) struct BoundedWs {
     bp: Vec<u8>,
     fa: Vec<f32>,
     fb: Vec<f32>,
-    ga: Vec<f64>,
-    gb: Vec<f64>,
-    t: Vec<f64>,
     qs: Vec<u8>,
     cands: Vec<(f32, u32)>,
     cand_start: Vec<usize>,
     /// Walk counts per step (upper bounds of the full candidate counts).
     walks_n: Vec<f64>,
+    /// Chunk minima (scratch of the Viterbi pass's selection).
+    mins: Vec<f32>,
     ca: Vec<f64>,
     cb: Vec<f64>,
     /// (plan id, length) whose route-independent reach and walk rows are held.
@@ -1027,9 +1138,6 @@ impl BoundedWs {
         self.reach.resize(cells, 0);
         self.bp.resize(cells, 0);
         for v in [&mut self.fa, &mut self.fb] {
-            v.resize(n, 0.0);
-        }
-        for v in [&mut self.ga, &mut self.gb, &mut self.t] {
             v.resize(n, 0.0);
         }
     }
@@ -1138,17 +1246,22 @@ dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut 
 dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, dynamic: bool));
 
 /// The `k` smallest finite values of `row` with their positions, ascending
-/// (ties by position), appended to `out`.
+/// (ties by position), appended to `out`. The `k`-th smallest of the
+/// minima of 64-value chunks is a threshold with at least `k` values at or
+/// below it, and only the chunks whose minimum is below it are read again.
 #[inline(always)]
-fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>) {
-    let start = out.len();
-    let mut thresh = f32::INFINITY;
-    for (ci, chunk) in row.chunks(64).enumerate() {
+fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>, mins: &mut Vec<f32>) {
+    const CHUNK: usize = 64;
+    if k == 0 {
+        return;
+    }
+    mins.clear();
+    for chunk in row.chunks(CHUNK) {
         let mut acc = [f32::INFINITY; 8];
         let mut it = chunk.chunks_exact(8);
         for c in &mut it {
             for j in 0..8 {
-                acc[j] = acc[j].min(c[j]);
+                acc[j] = if c[j] < acc[j] { c[j] } else { acc[j] };
             }
         }
         let mut mn = acc
@@ -1159,22 +1272,62 @@ fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>) {
                 mn = x;
             }
         }
-        if mn >= thresh {
+        mins.push(mn);
+    }
+    let thresh = if mins.len() > k {
+        let mut sel = mins.clone();
+        let (_, t, _) = sel.select_nth_unstable_by(k - 1, f32::total_cmp);
+        *t
+    } else {
+        f32::INFINITY
+    };
+    let start = out.len();
+    for (ci, &mn) in mins.iter().enumerate() {
+        if !(mn <= thresh && mn.is_finite()) {
             continue;
         }
-        for (j, &x) in chunk.iter().enumerate() {
-            if x < thresh {
-                let at = start + out[start..].partition_point(|&(y, _)| y <= x);
-                out.insert(at, (x, (ci * 64 + j) as u32));
-                if out.len() - start > k {
-                    out.pop();
-                }
-                if out.len() - start == k {
-                    thresh = out[out.len() - 1].0;
-                }
+        let base = ci * CHUNK;
+        for (j, &x) in row[base..(base + CHUNK).min(row.len())].iter().enumerate() {
+            if x <= thresh && x.is_finite() {
+                out.push((x, (base + j) as u32));
             }
         }
     }
+    out[start..].sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    out.truncate(start + k.min(out.len() - start));
+}
+
+/// The Viterbi step along the edges outside the chains: `fb[to]` improves
+/// to `fa[from] + pen + li[to]` with its back-pointer code. Plain slices in
+/// structure-of-arrays form, so nothing is reloaded per edge.
+#[inline(always)]
+fn other_in_edges(
+    soa: &ExcSoa,
+    pen: &[f32],
+    fa: &[f32],
+    li: &[f32],
+    fb: &mut [f32],
+    bp: &mut [u8],
+) {
+    let m = soa.from.len();
+    let (from, to, code, pen) = (&soa.from[..m], &soa.to[..m], &soa.code[..m], &pen[..m]);
+    for k in 0..m {
+        let t = to[k] as usize;
+        let val = (fa[from[k] as usize] + pen[k]) + li[t];
+        if val < fb[t] {
+            fb[t] = val;
+            bp[t] = code[k];
+        }
+    }
+}
+
+/// [`Layout::exc_in`] as separate arrays (source, target, code) for the
+/// Viterbi pass, and [`Layout::exc`] (source, target) for the backward pass.
+#[derive(Default)]
+struct ExcSoa {
+    from: Vec<u32>,
+    to: Vec<u32>,
+    code: Vec<u8>,
 }
 
 /// Forward Viterbi over the lower bounds (walks, hard turns respected):
@@ -1201,6 +1354,7 @@ fn viterbi_body(
         ca,
         cb,
         walks_n,
+        mins,
         ..
     } = b;
     cands.clear();
@@ -1208,7 +1362,7 @@ fn viterbi_body(
     cand_start.push(0);
     let rows = plan.lb_rows(lb, slots, n);
     fa.copy_from_slice(rows.get(0));
-    smallest(fa, k, cands);
+    smallest(fa, k, cands, mins);
     cand_start.push(cands.len());
     if dynamic {
         walks_n.clear();
@@ -1255,35 +1409,36 @@ fn viterbi_body(
         }
         fb[0] += li[0];
         bpi.fill(0);
-        let epen = &plan.exc_in_pen32[qk];
-        for (&(e, code), &pe) in lay.exc_in.iter().zip(epen) {
-            let t = e.to as usize;
-            let val = (fa[e.from as usize] + pe) + li[t];
-            if val < fb[t] {
-                fb[t] = val;
-                bpi[t] = code;
-            }
-        }
-        smallest(fb, k, cands);
+        other_in_edges(
+            &plan.exc_in_soa,
+            &plan.exc_in_pen32[qk],
+            &fa[..n],
+            li,
+            &mut fb[..n],
+            bpi,
+        );
+        smallest(fb, k, cands, mins);
         cand_start.push(cands.len());
         std::mem::swap(fa, fb);
     }
 }
 
-/// The backward max-plus pass (`g`, rounded up to `f32`) and the reach rows.
-/// Costs are non-negative, so every `g ≥ U ≥ 0` and rounding up is a
-/// relative nudge.
+/// The backward max-plus pass (`g`, in `f32`, kept above the exact values)
+/// and the reach rows.
+///
+/// Costs and penalties are non-negative, so a value that can beat `U_i ≥ 0`
+/// is at most the largest `g`, itself hardly above the largest `U`; each
+/// `f32` step then errs by at most two half-ulps of that, and `eps` (2⁻²⁰
+/// of it, over 8 times the error) added to every value keeps `g` an upper
+/// bound. Penalties are rounded down, since they are subtracted.
 #[inline(always)]
 fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, dynamic: bool) {
-    const UP: f32 = 1.0 + 1.0 / 4_194_304.0;
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
         slots,
         g,
         reach,
-        ga,
-        gb,
         qs,
         u,
         ..
@@ -1295,14 +1450,21 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
     if dynamic {
         reach[last * n..].fill(last as u16);
     }
+    let umax = u
+        .iter()
+        .filter(|x| x.is_finite())
+        .fold(0.0f64, |a, &x| a.max(x));
+    let eps = (umax * 1.01 / 1_048_576.0) as f32 + f32::MIN_POSITIVE;
+    let up = |x: f64| {
+        let f = x as f32;
+        if f64::from(f) < x { f.next_up() } else { f }
+    };
     let finite_last = inf_until.is_none_or(|k| k < last);
-    if finite_last {
-        ga.fill(u[last]);
-        let up = (u[last] as f32) * UP + 1e-30;
-        g[last * n..].fill(up);
+    g[last * n..].fill(if finite_last {
+        up(u[last])
     } else {
-        g[last * n..].fill(f32::INFINITY);
-    }
+        f32::INFINITY
+    });
     for i in (0..last).rev() {
         let qk = qs[i] as usize;
         let here = i as u16;
@@ -1326,34 +1488,31 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             g[i * n..(i + 1) * n].fill(f32::INFINITY);
             continue;
         }
-        let ui = u[i];
-        let l1 = rows.get(i + 1);
-        let pen = &plan.chain_pen[qk];
-        let gi = &mut g[i * n..(i + 1) * n];
-        for ((((o, out), &gx), &l), &pe) in gb[..n - 1]
+        let ui = up(u[i]);
+        let l1 = &rows.get(i + 1)[..n];
+        let pen = &plan.chain_pen_dn[qk][..n];
+        let (lo, hi) = g.split_at_mut((i + 1) * n);
+        let (gi, g1) = (&mut lo[i * n..], &hi[..n]);
+        for (((o, &gx), &l), &pe) in gi[..n - 1]
             .iter_mut()
-            .zip(gi[..n - 1].iter_mut())
-            .zip(&ga[1..])
+            .zip(&g1[1..])
             .zip(&l1[1..])
             .zip(&pen[..n - 1])
         {
-            let v = (gx - f64::from(l)) - pe;
-            let v = if v > ui { v } else { ui };
-            *o = v;
-            *out = (v as f32) * UP + 1e-30;
+            let v = ((gx - l) - pe) + eps;
+            *o = if v > ui { v } else { ui };
         }
-        gb[n - 1] = ui;
-        gi[n - 1] = (ui as f32) * UP + 1e-30;
-        let epen = &plan.exc_pen[qk];
-        for (e, &pe) in lay.exc.iter().zip(epen) {
-            let t = e.to as usize;
-            let v = (ga[t] - f64::from(l1[t])) - pe;
-            let f = e.from as usize;
-            if v > gb[f] {
-                gb[f] = v;
-                gi[f] = (v as f32) * UP + 1e-30;
+        gi[n - 1] = ui;
+        let soa = &plan.exc_soa;
+        let m = soa.from.len();
+        let (from, to, epen) = (&soa.from[..m], &soa.to[..m], &plan.exc_pen_dn[qk][..m]);
+        for k in 0..m {
+            let t = to[k] as usize;
+            let v = ((g1[t] - l1[t]) - epen[k]) + eps;
+            let f = from[k] as usize;
+            if v > gi[f] {
+                gi[f] = v;
             }
         }
-        std::mem::swap(ga, gb);
     }
 }
