@@ -16,6 +16,11 @@ impl CostModel for DescriptorCost<'_> {
         self.features.cost(q, v)
     }
 
+    fn cost_row(&self, _step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
+        self.features.cost_row(q, out);
+        debug_assert_eq!(out.len(), n);
+    }
+
     fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
         pair_bounds(self.features, order)
     }

@@ -245,10 +245,17 @@ impl FeaturePair {
         )
     }
 
-    /// The cost of matching query location `q`'s image against every map row.
+    /// The cost of matching query location `q`'s image against every map row
+    /// (the same values as [`FeaturePair::cost`], computed together).
     pub fn cost_row(&self, q: u32, out: &mut Vec<f64>) {
         out.clear();
-        out.extend((0..self.map.rows() as u32).map(|v| self.cost(q, v)));
+        match self.metric {
+            Metric::Euclidean if self.image.dim == self.map.dim => {
+                out.resize(self.map.rows(), 0.0);
+                super::simd::euclid_exact_row(self.image.row(q as usize), &self.map.data, out);
+            }
+            _ => out.extend((0..self.map.rows() as u32).map(|v| self.cost(q, v))),
+        }
     }
 }
 

@@ -88,6 +88,14 @@ pub trait CostModel: Sync {
     /// bounded engine ([`super::bounded`]); the search memoises it per step.
     fn cost(&self, step: usize, q: u32, v: u32) -> f64;
 
+    /// [`CostModel::cost`] of every map location, exactly the same values;
+    /// a model may compute them faster together (the tree engine scores
+    /// every location at the first step, and where most are reached).
+    fn cost_row(&self, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
+        out.clear();
+        out.extend((0..n as u32).map(|v| self.cost(step, q, v)));
+    }
+
     /// Lower bounds of whole cost rows, for the bounded engine: the returned
     /// object writes, for each position `p`, a value `≤ cost(step, q,
     /// order[p])` (as `f32`). The default evaluates [`CostModel::cost`]
@@ -394,6 +402,8 @@ pub struct Workspace {
     next: Vec<u32>,
     /// Per-step memo of step costs, by location.
     costs: StepMemo,
+    /// A whole step's costs, by location (see [`DENSE_ROW_SHARE`]).
+    row: Vec<f64>,
     /// Per-step memo of edge costs, by CSR edge index.
     edge_memo: StepMemo,
     /// When set, the top candidates' paths at every length are kept in
@@ -417,6 +427,21 @@ impl Tree {
     }
 }
 
+/// A step scores every location at once ([`CostModel::cost_row`]) when it
+/// has at least one candidate per this many locations: a row is about 8×
+/// cheaper per location than single costs, and candidates share locations.
+const DENSE_ROW_SHARE: usize = 2;
+
+/// Step `step`'s cost of every location into `row` (`n` values), by
+/// [`CostModel::cost_row`] or, should that give another length, one by one.
+fn full_row(cost: &dyn CostModel, step: usize, q: u32, row: &mut Vec<f64>, n: usize) {
+    cost.cost_row(step, q, row, n);
+    if row.len() != n {
+        row.clear();
+        row.extend((0..n as u32).map(|v| cost.cost(step, q, v)));
+    }
+}
+
 /// Searches one route; returns the rank (0 or 1..=top) at each length.
 pub fn search_route(
     sg: &SearchGraph<'_>,
@@ -432,6 +457,7 @@ pub fn search_route(
         cur,
         next,
         costs,
+        row,
         edge_memo,
         record_tops,
         tops,
@@ -444,9 +470,10 @@ pub fn search_route(
     if len == 0 {
         return ranks;
     }
-    for v in 0..graph.len() as u32 {
-        let id = tree.push(v, NONE, cost.cost(0, query.route[0], v), 0);
-        cur.push(id);
+    let n = graph.len();
+    full_row(cost, 0, query.route[0], row, n);
+    for (v, &c) in row.iter().enumerate() {
+        cur.push(tree.push(v as u32, NONE, c, 0));
     }
     let mut top: Vec<u32> = Vec::with_capacity(cfg.top);
     for m in 1..=len {
@@ -466,9 +493,15 @@ pub fn search_route(
         // Extend into step m+1, with its turn rule and cost applied at once.
         let qbit = query.turns.get(m - 1).copied();
         let edge = cost.edge_costs();
+        // Where candidates reach a good part of the locations (the first
+        // steps under culling), one whole row costs less than scoring them
+        // one by one.
+        let dense = !edge && cur.len() * DENSE_ROW_SHARE >= n;
         if edge {
             // Many candidates share their last edge: score each edge once.
             edge_memo.start(graph.edge_count());
+        } else if dense {
+            full_row(cost, m, query.route[m], row, n);
         } else {
             costs.start(graph.len());
         }
@@ -486,6 +519,8 @@ pub fn search_route(
                     edge_memo.get_or(e, || {
                         cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
                     })
+                } else if dense {
+                    row[s as usize]
                 } else {
                     costs.get_or(s as usize, || cost.cost(m, query.route[m], s))
                 };

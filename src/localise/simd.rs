@@ -216,3 +216,66 @@ fn hamming8_body(x: u8, bytes: &[u8], out: &mut [f32]) {
         *o = f32::from((x ^ w).count_ones() as u8);
     }
 }
+
+/// Exact Euclidean costs of one query descriptor `x` against every row of
+/// `map` (`dim` values per row), in `f64`: bit for bit
+/// [`super::golden::step_cost`], since each lane sums its squared
+/// differences in the same order; 32 rows at a time, so the additions of
+/// different rows overlap instead of waiting on one another.
+pub fn euclid_exact_row(x: &[f32], map: &[f32], out: &mut [f64]) {
+    euclid_exact(x, map, out);
+}
+
+dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], map: &[f32], out: &mut [f64]));
+
+#[inline(always)]
+fn euclid_exact_body(x: &[f32], map: &[f32], out: &mut [f64]) {
+    // 32 rows: eight independent vectors of sums, enough to hide the
+    // latency of the additions.
+    const LANES: usize = 32;
+    const MAX_DIM: usize = 64;
+    let dim = x.len();
+    if dim == 0 {
+        out.fill(0.0);
+        return;
+    }
+    let rows = out.len();
+    let map = &map[..rows * dim];
+    // Rows go through a small transposed block (dimension-major), so the
+    // lanes are contiguous.
+    let full = if dim <= MAX_DIM {
+        rows / LANES * LANES
+    } else {
+        0
+    };
+    let mut t = [[0f64; LANES]; MAX_DIM];
+    for (block, o) in map[..full * dim]
+        .chunks_exact(LANES * dim)
+        .zip(out[..full].chunks_exact_mut(LANES))
+    {
+        for (j, row) in block.chunks_exact(dim).enumerate() {
+            for (td, &y) in t.iter_mut().zip(row) {
+                td[j] = f64::from(y);
+            }
+        }
+        let mut acc = [-0.0f64; LANES];
+        for (&xd, td) in x.iter().zip(&t) {
+            let xd = f64::from(xd);
+            for (a, &y) in acc.iter_mut().zip(td) {
+                let u = xd - y;
+                *a += u * u;
+            }
+        }
+        for (o, a) in o.iter_mut().zip(acc) {
+            *o = a.sqrt();
+        }
+    }
+    for (row, o) in map[full * dim..].chunks_exact(dim).zip(&mut out[full..]) {
+        let mut a = -0.0f64;
+        for (&xd, &y) in x.iter().zip(row) {
+            let t = f64::from(xd) - f64::from(y);
+            a += t * t;
+        }
+        *o = a.sqrt();
+    }
+}
