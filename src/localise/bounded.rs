@@ -720,6 +720,8 @@ impl<'a> BoundedPlan<'a> {
         } = b;
         let rows = self.lb_rows(lb, slots, n);
         let row0 = rows.get(0);
+        // Exact rows give every cost but edge costs.
+        let exact_rows = self.rows.exact() && !self.edge;
         cur.clear();
         drops.clear();
         // The last step at which descendants of pruned candidates may exist
@@ -738,7 +740,11 @@ impl<'a> BoundedPlan<'a> {
                 note(&mut dmax, reach[p]);
                 continue;
             }
-            let c = costs_exact(&mut exact.memo, self.cost, 0, q0, v);
+            let c = if exact_rows {
+                l
+            } else {
+                costs_exact(&mut exact.memo, self.cost, 0, q0, v)
+            };
             if c <= gp {
                 cur.push(tree.push(v, NONE, c, 0));
             } else {
@@ -838,7 +844,11 @@ impl<'a> BoundedPlan<'a> {
                         dropped += 1;
                         continue;
                     }
-                    let d = self.step_exact(exact, m, query, v, o, s);
+                    let d = if exact_rows {
+                        f64::from(li[p2])
+                    } else {
+                        self.step_exact(exact, m, query, v, o, s)
+                    };
                     let sc = base + (penalty + d);
                     if sc <= gp {
                         next.push(tree.push(s, c, sc, o as u8));

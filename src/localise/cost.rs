@@ -167,6 +167,10 @@ impl RowBounds for ZeroRows {
         out.fill(0.0);
     }
 
+    fn exact(&self) -> bool {
+        true
+    }
+
     fn step_free(&self) -> bool {
         true
     }

@@ -151,6 +151,13 @@ pub trait RowBounds: Sync {
     fn step_free(&self) -> bool {
         false
     }
+
+    /// Whether every bound [`RowBounds::row`] writes is the exact cost (as
+    /// for Hamming distances, small integers): the bounded engine then takes
+    /// a candidate's cost from the row instead of computing it again.
+    fn exact(&self) -> bool {
+        false
+    }
 }
 
 /// The default [`RowBounds`]: exact costs, rounded down to `f32`.

@@ -203,6 +203,12 @@ impl RowBounds for HammingRows<'_> {
         }
     }
 
+    fn exact(&self) -> bool {
+        // Bit counts are integers below 2^24: exact in f32, and equal to
+        // the Hamming cost of `FeaturePair::cost`.
+        true
+    }
+
     fn step_free(&self) -> bool {
         true
     }
