@@ -167,8 +167,35 @@ pub struct TrainSummary {
     pub model: PathBuf,
 }
 
+/// The checkpoint `--resume` continues from: `out/last.safetensors`, or
+/// where a run was stopped before writing it, the newest
+/// `checkpoint-epochNN.safetensors` (else `last`, whose absence the load
+/// then reports).
+fn resume_point(out: &Path) -> PathBuf {
+    let last = out.join("last.safetensors");
+    if last.exists() {
+        return last;
+    }
+    std::fs::read_dir(out)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let epoch: u32 = name
+                .strip_prefix("checkpoint-epoch")?
+                .strip_suffix(".safetensors")?
+                .parse()
+                .ok()?;
+            Some((epoch, e.path()))
+        })
+        .max()
+        .map_or(last, |(_, p)| p)
+}
+
 /// Trains on `source` per `cfg`, writing to `out` (layout in the module
-/// docs). With `resume`, continues from `out/last.safetensors`.
+/// docs). With `resume`, continues from `out/last.safetensors` (or, if a
+/// stopped run left none, the newest epoch checkpoint: [`resume_point`]).
 pub fn train(
     source: Arc<dyn PairSource>,
     cfg: &TrainConfig,
@@ -206,10 +233,18 @@ pub fn train(
     let mut rows: Vec<StepRow> = Vec::new();
     let mut val_rows: Vec<ValRow> = Vec::new();
     if resume {
-        tr.load(&last)?;
+        let from = resume_point(out);
+        tr.load(&from)?;
+        if from != last {
+            log::warn!(
+                "{} is missing; resuming from {}",
+                last.display(),
+                from.display()
+            );
+        }
         if tr.state.seed != seed {
             return Err(TrainError::Checkpoint {
-                path: last,
+                path: from,
                 reason: format!(
                     "written with seed {}, this run has seed {seed}; pass the same seed to resume",
                     tr.state.seed
@@ -272,8 +307,10 @@ pub fn train(
                 chance,
             });
         }
-        tr.save(&out.join(format!("checkpoint-epoch{:02}.safetensors", epoch + 1)))?;
+        // `last` first: a run stopped between the two writes then still
+        // resumes from the newest state.
         tr.save(&last)?;
+        tr.save(&out.join(format!("checkpoint-epoch{:02}.safetensors", epoch + 1)))?;
         metrics::write_steps(&metrics_csv, &rows)?;
         metrics::write_val(&val_csv, &val_rows)?;
         metrics::plot_loss(&out.join("loss.png"), &rows)?;
@@ -296,4 +333,30 @@ pub fn train(
         val: val_rows,
         model,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resume_point;
+
+    #[test]
+    fn resume_point_prefers_last_then_the_newest_epoch() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path();
+        assert_eq!(resume_point(out), out.join("last.safetensors"));
+        for name in [
+            "checkpoint-epoch01.safetensors",
+            "checkpoint-epoch03.safetensors",
+            "checkpoint-epoch02.safetensors",
+            "notes.txt",
+        ] {
+            std::fs::write(out.join(name), b"x").unwrap();
+        }
+        assert_eq!(
+            resume_point(out),
+            out.join("checkpoint-epoch03.safetensors")
+        );
+        std::fs::write(out.join("last.safetensors"), b"x").unwrap();
+        assert_eq!(resume_point(out), out.join("last.safetensors"));
+    }
 }
