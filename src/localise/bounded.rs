@@ -271,8 +271,8 @@ pub struct BoundedPlan<'a> {
     fallbacks: AtomicUsize,
     /// Candidates dropped by the bounds (all routes).
     pruned: AtomicUsize,
-    /// Fallbacks for want of a sentinel, and for an upper bound found wrong.
-    fail_sentinel: AtomicUsize,
+    /// Fallbacks for want of a witness, and for an upper bound found wrong.
+    fail_witness: AtomicUsize,
     fail_bound: AtomicUsize,
     /// Unique per plan (keys the workspace's cached rows).
     id: u64,
@@ -409,7 +409,7 @@ impl<'a> BoundedPlan<'a> {
             edge_to_pos,
             fallbacks: AtomicUsize::new(0),
             pruned: AtomicUsize::new(0),
-            fail_sentinel: AtomicUsize::new(0),
+            fail_witness: AtomicUsize::new(0),
             fail_bound: AtomicUsize::new(0),
             id: PLAN_IDS.fetch_add(1, AtOrd::Relaxed),
             cache: None,
@@ -473,7 +473,7 @@ impl<'a> BoundedPlan<'a> {
     /// `top`-th score).
     pub fn fallback_reasons(&self) -> (usize, usize) {
         (
-            self.fail_sentinel.load(AtOrd::Relaxed),
+            self.fail_witness.load(AtOrd::Relaxed),
             self.fail_bound.load(AtOrd::Relaxed),
         )
     }
@@ -806,7 +806,7 @@ impl<'a> BoundedPlan<'a> {
             }
             select_top(tree, cur, cfg.top, top);
             if top.iter().any(|&c| unc[c as usize]) {
-                self.fail_sentinel.fetch_add(1, AtOrd::Relaxed);
+                self.fail_witness.fetch_add(1, AtOrd::Relaxed);
                 return None;
             }
             if !complete && (top.len() < cfg.top || tree.score[top[cfg.top - 1] as usize] > u[i]) {
@@ -916,6 +916,8 @@ struct Witnesses {
     /// removed.
     paths: Vec<(Vec<u32>, f64)>,
     started: bool,
+    /// Scratch: the ways on from one location.
+    ways: Vec<(f64, u32)>,
 }
 
 /// What the witnesses read: the route's bounds, reach rows and turn bits.
@@ -1030,10 +1032,10 @@ impl Witnesses {
         if !self.started {
             return;
         }
-        let mut ways = Vec::new();
+        let ways = &mut self.ways;
         self.paths.retain_mut(|(path, score)| {
             let v = *path.last().expect("lineages are never empty");
-            cx.ways(path, v, m, &mut ways);
+            cx.ways(path, v, m, ways);
             match ways.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0)) {
                 Some((x, s)) => {
                     path.push(s);
@@ -1285,9 +1287,14 @@ fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>, mins: &mut Vec<f32
         mins.push(mn);
     }
     let thresh = if mins.len() > k {
-        let mut sel = mins.clone();
-        let (_, t, _) = sel.select_nth_unstable_by(k - 1, f32::total_cmp);
-        *t
+        // The minima are read again in chunk order below, so the selection
+        // works on a copy appended after them (no allocation per step).
+        let half = mins.len();
+        mins.extend_from_within(..half);
+        let (_, t, _) = mins[half..].select_nth_unstable_by(k - 1, f32::total_cmp);
+        let t = *t;
+        mins.truncate(half);
+        t
     } else {
         f32::INFINITY
     };

@@ -111,7 +111,7 @@ pub fn localise_engine(
     {
         let (a, b) = p.fallback_reasons();
         log::debug!(
-            "{method}: {} of {} routes re-run on the tree engine ({a} without a sentinel, {b} with a wrong bound)",
+            "{method}: {} of {} routes re-run on the tree engine ({a} without a witness, {b} with a wrong bound)",
             p.fallbacks(),
             routes.routes.len()
         );
