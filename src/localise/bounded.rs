@@ -75,6 +75,7 @@ use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
 use rayon::prelude::*;
 
 use super::golden::AreaGraph;
+use super::qrow::{QRow, decode, quantise};
 use super::search::{
     CostModel, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode,
     Workspace, cull, down_f32, search_route, select_top, turn_penalty,
@@ -90,16 +91,20 @@ const ROW_CACHE_BYTES: usize = 512 << 20;
 struct RowCache {
     /// Query location → slot, or [`NONE`].
     slot_of: Vec<u32>,
-    /// `slots × n`, by position.
-    rows: Vec<f32>,
+    /// `slots × n`, by position, quantised ([`super::qrow`]).
+    rows: Vec<u16>,
+    /// Per slot: the unit of its row.
+    units: Vec<f32>,
 }
 
-/// A route's lower-bound rows: each step's row is the route's own (`own`,
-/// `steps × n`) or a shared one.
+/// A route's quantised lower-bound rows: each step's row is the route's own
+/// (`own`, `steps × n`, units `own_units`) or a shared one.
 #[derive(Clone, Copy)]
 struct LbRows<'x> {
-    own: &'x [f32],
-    shared: &'x [f32],
+    own: &'x [u16],
+    own_units: &'x [f32],
+    shared: &'x [u16],
+    shared_units: &'x [f32],
     /// Per step: the shared slot, or [`NONE`] for the own row.
     slots: &'x [u32],
     n: usize,
@@ -107,12 +112,18 @@ struct LbRows<'x> {
 
 impl<'x> LbRows<'x> {
     #[inline(always)]
-    fn get(&self, i: usize) -> &'x [f32] {
+    fn get(&self, i: usize) -> QRow<'x> {
         let (s, n) = (self.slots[i] as usize, self.n);
         if s == NONE as usize {
-            &self.own[i * n..(i + 1) * n]
+            QRow {
+                q: &self.own[i * n..(i + 1) * n],
+                unit: self.own_units[i],
+            }
         } else {
-            &self.shared[s * n..(s + 1) * n]
+            QRow {
+                q: &self.shared[s * n..(s + 1) * n],
+                unit: self.shared_units[s],
+            }
         }
     }
 }
@@ -444,19 +455,36 @@ impl<'a> BoundedPlan<'a> {
         if queries.len().saturating_mul(n * 4) > ROW_CACHE_BYTES || 3 * queries.len() > 2 * total {
             return self;
         }
-        let mut rows = vec![0f32; queries.len() * n];
+        let mut rows = vec![0u16; queries.len() * n];
+        let mut units = vec![0f32; queries.len()];
         rows.par_chunks_mut(n)
+            .zip(&mut units)
             .zip(&queries)
-            .for_each(|(out, &q)| self.rows.row(0, q, out));
-        self.cache = Some(RowCache { slot_of, rows });
+            .for_each_init(Vec::new, |tmp, ((out, unit), &q)| {
+                tmp.resize(n, 0.0);
+                self.rows.row(0, q, tmp);
+                *unit = quantise(tmp, out);
+            });
+        self.cache = Some(RowCache {
+            slot_of,
+            rows,
+            units,
+        });
         self
     }
 
     /// The rows of the route whose per-step slots are `slots`.
-    fn lb_rows<'x>(&'x self, own: &'x [f32], slots: &'x [u32], n: usize) -> LbRows<'x> {
+    fn lb_rows<'x>(
+        &'x self,
+        (own, own_units): (&'x [u16], &'x [f32]),
+        slots: &'x [u32],
+        n: usize,
+    ) -> LbRows<'x> {
         LbRows {
             own,
+            own_units,
             shared: self.cache.as_ref().map_or(&[][..], |c| &c.rows[..]),
+            shared_units: self.cache.as_ref().map_or(&[][..], |c| &c.units[..]),
             slots,
             n,
         }
@@ -517,11 +545,13 @@ impl<'a> BoundedPlan<'a> {
                 b.slots.push(s);
                 continue;
             }
+            b.row_tmp.resize(n, 0.0);
             if self.edge && i > 0 {
                 self.edge_rows(query, i, b);
             } else {
-                self.rows.row(i, q, &mut b.lb[i * n..(i + 1) * n]);
+                self.rows.row(i, q, &mut b.row_tmp);
             }
+            b.lb_units[i] = quantise(&b.row_tmp, &mut b.lb[i * n..(i + 1) * n]);
             b.slots.push(NONE);
         }
         b.qs.clear();
@@ -540,7 +570,7 @@ impl<'a> BoundedPlan<'a> {
 
     /// For an edge-cost model, step `i ≥ 1`: every edge's exact cost into
     /// `b.exact.edge` and, per position, the least cost of its in-edges (rounded
-    /// down to `f32`, `+∞` without one) as its lower bound.
+    /// down to `f32`, `+∞` without one) as its lower bound, into `b.row_tmp`.
     fn edge_rows(&self, query: Query<'_>, i: usize, b: &mut BoundedWs) {
         let sg = self.sg;
         let graph = sg.graph;
@@ -548,7 +578,7 @@ impl<'a> BoundedPlan<'a> {
         let ne = graph.edge_count();
         b.exact.edge.resize(query.route.len() * ne, 0.0);
         let (qp, q) = (query.route[i - 1], query.route[i]);
-        let row = &mut b.lb[i * n..(i + 1) * n];
+        let row = &mut b.row_tmp[..n];
         row.fill(f32::INFINITY);
         let ec = &mut b.exact.edge[i * ne..(i + 1) * ne];
         self.cost
@@ -704,6 +734,7 @@ impl<'a> BoundedPlan<'a> {
         let slack = 1e-7 * (1.0 + umax);
         let BoundedWs {
             lb,
+            lb_units,
             slots,
             g,
             reach,
@@ -718,7 +749,7 @@ impl<'a> BoundedPlan<'a> {
             witnesses,
             ..
         } = b;
-        let rows = self.lb_rows(lb, slots, n);
+        let rows = self.lb_rows((lb, lb_units), slots, n);
         let row0 = rows.get(0);
         // Exact rows give every cost but edge costs.
         let exact_rows = self.rows.exact() && !self.edge;
@@ -735,7 +766,7 @@ impl<'a> BoundedPlan<'a> {
         for p in 0..n {
             let v = lay.node[p];
             let gp = f64::from(g[p]) + slack;
-            let l = f64::from(row0[p]);
+            let l = f64::from(row0.at(p));
             if l > gp {
                 note(&mut dmax, reach[p]);
                 continue;
@@ -838,14 +869,14 @@ impl<'a> BoundedPlan<'a> {
                     };
                     let p2 = lay.pos[s as usize] as usize;
                     let gp = f64::from(gi[p2]) + slack;
-                    let lower = base + (penalty + f64::from(li[p2]));
+                    let lower = base + (penalty + f64::from(li.at(p2)));
                     if lower > gp {
                         note(&mut dmax, oki[p2]);
                         dropped += 1;
                         continue;
                     }
                     let d = if exact_rows {
-                        f64::from(li[p2])
+                        f64::from(li.at(p2))
                     } else {
                         self.step_exact(exact, m, query, v, o, s)
                     };
@@ -946,7 +977,7 @@ impl WitnessCtx<'_, '_> {
             }
             let pen = edge_penalty(sg.graph, &self.plan.cfg, v, s, qbit);
             if pen.is_finite() {
-                out.push((pen + f64::from(row[p]), s));
+                out.push((pen + f64::from(row.at(p)), s));
             }
         }
     }
@@ -969,7 +1000,7 @@ impl Witnesses {
         let row0 = cx.rows.get(0);
         let mut roots: Vec<(f32, u32)> = (0..n)
             .filter(|&p| cx.reach[p] as usize + 1 >= cx.len)
-            .map(|p| (row0[p], p as u32))
+            .map(|p| (row0.at(p), p as u32))
             .collect();
         // Roots beyond the best few are seldom reached: select, then sort.
         let order = |a: &(f32, u32), b: &(f32, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
@@ -1100,9 +1131,12 @@ fn same_path(tree: &Tree, mut a: u32, mut b: u32) -> bool {
 /// Buffers of the bounded engine (inside [`Workspace`]).
 #[derive(Default)]
 pub(crate) struct BoundedWs {
-    /// Lower bounds, `len × n`, by position (the steps whose row is not
-    /// shared).
-    lb: Vec<f32>,
+    /// Quantised lower bounds, `len × n`, by position (the steps whose row
+    /// is not shared), and each step's unit.
+    lb: Vec<u16>,
+    lb_units: Vec<f32>,
+    /// One row of bounds before quantising.
+    row_tmp: Vec<f32>,
     /// Per step: the shared row's slot, or [`NONE`] (the row is in `lb`).
     slots: Vec<u32>,
     /// `g_i` rounded up to `f32`, `len × n`.
@@ -1144,9 +1178,9 @@ pub(crate) struct BoundedWs {
 impl BoundedWs {
     fn prepare(&mut self, n: usize, len: usize) {
         let cells = n * len;
-        for v in [&mut self.lb, &mut self.g] {
-            v.resize(cells, 0.0);
-        }
+        self.lb.resize(cells, 0);
+        self.lb_units.resize(len, 0.0);
+        self.g.resize(cells, 0.0);
         self.reach.resize(cells, 0);
         self.bp.resize(cells, 0);
         for v in [&mut self.fa, &mut self.fb] {
@@ -1303,10 +1337,25 @@ fn smallest(row: &[f32], k: usize, out: &mut Vec<(f32, u32)>, mins: &mut Vec<f32
         if !(mn <= thresh && mn.is_finite()) {
             continue;
         }
+        // Eight at a time: one compare of the vector says whether any lane
+        // is a candidate (most groups hold none).
         let base = ci * CHUNK;
-        for (j, &x) in row[base..(base + CHUNK).min(row.len())].iter().enumerate() {
+        let chunk = &row[base..(base + CHUNK).min(row.len())];
+        let mut groups = chunk.chunks_exact(8);
+        let mut at = base;
+        for g in &mut groups {
+            if g.iter().fold(false, |a, &x| a | (x <= thresh)) {
+                for (j, &x) in g.iter().enumerate() {
+                    if x <= thresh && x.is_finite() {
+                        out.push((x, (at + j) as u32));
+                    }
+                }
+            }
+            at += 8;
+        }
+        for (j, &x) in groups.remainder().iter().enumerate() {
             if x <= thresh && x.is_finite() {
-                out.push((x, (base + j) as u32));
+                out.push((x, (at + j) as u32));
             }
         }
     }
@@ -1322,7 +1371,7 @@ fn other_in_edges(
     soa: &ExcSoa,
     pen: &[f32],
     fa: &[f32],
-    li: &[f32],
+    li: QRow<'_>,
     fb: &mut [f32],
     bp: &mut [u8],
 ) {
@@ -1330,11 +1379,13 @@ fn other_in_edges(
     let (from, to, code, pen) = (&soa.from[..m], &soa.to[..m], &soa.code[..m], &pen[..m]);
     for k in 0..m {
         let t = to[k] as usize;
-        let val = (fa[from[k] as usize] + pen[k]) + li[t];
-        if val < fb[t] {
-            fb[t] = val;
-            bp[t] = code[k];
-        }
+        let val = (fa[from[k] as usize] + pen[k]) + li.at(t);
+        // Branch-free (whether an edge improves is a coin toss): a mask
+        // selects the code, `min` the value.
+        let cur = fb[t];
+        let mask = u8::from(val < cur).wrapping_neg();
+        bp[t] = (code[k] & mask) | (bp[t] & !mask);
+        fb[t] = val.min(cur);
     }
 }
 
@@ -1361,6 +1412,7 @@ fn viterbi_body(
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
+        lb_units,
         slots,
         bp,
         fa,
@@ -1377,8 +1429,11 @@ fn viterbi_body(
     cands.clear();
     cand_start.clear();
     cand_start.push(0);
-    let rows = plan.lb_rows(lb, slots, n);
-    fa.copy_from_slice(rows.get(0));
+    let rows = plan.lb_rows((lb, lb_units), slots, n);
+    let row0 = rows.get(0);
+    for (f, &q) in fa.iter_mut().zip(row0.q) {
+        *f = decode(q, row0.unit);
+    }
     smallest(fa, k, cands, mins);
     cand_start.push(cands.len());
     if dynamic {
@@ -1414,17 +1469,11 @@ fn viterbi_body(
         }
         let pen = &plan.chain_pen32[qk][..n];
         let li = rows.get(i);
+        let (lq, unit) = (&li.q[..n], li.unit);
         let bpi = &mut bp[i * n..(i + 1) * n];
         fb[0] = f32::INFINITY;
-        for (((o, &f), &pe), &l) in fb[1..n]
-            .iter_mut()
-            .zip(&fa[..n - 1])
-            .zip(&pen[..n - 1])
-            .zip(&li[1..])
-        {
-            *o = (f + pe) + l;
-        }
-        fb[0] += li[0];
+        viterbi_chain(&mut fb[1..n], (&fa[..n - 1], &pen[..n - 1], &lq[1..]), unit);
+        fb[0] += li.at(0);
         bpi.fill(0);
         other_in_edges(
             &plan.exc_in_soa,
@@ -1437,6 +1486,36 @@ fn viterbi_body(
         smallest(fb, k, cands, mins);
         cand_start.push(cands.len());
         std::mem::swap(fa, fb);
+    }
+}
+
+dispatch!(viterbi_chain, viterbi_chain_avx2, viterbi_chain_body, (out: &mut [f32], rows: (&[f32], &[f32], &[u16]), unit: f32));
+
+/// The Viterbi step along the chain edges: `f_i(p+1) = f_{i−1}(p) + pen(p) +
+/// L(p+1)`. Apart, like [`backward_chain`], so that it is vectorised.
+#[inline(always)]
+fn viterbi_chain_body(out: &mut [f32], (fa, pen, lq): (&[f32], &[f32], &[u16]), unit: f32) {
+    for (((o, &f), &pe), &l) in out.iter_mut().zip(fa).zip(pen).zip(lq) {
+        *o = (f + pe) + decode(l, unit);
+    }
+}
+
+dispatch!(backward_chain, backward_chain_avx2, backward_chain_body, (out: &mut [f32], rows: (&[f32], &[u16], &[f32]), unit: f32, ui: f32, eps: f32));
+
+/// The backward step along the chain edges: `g_i(p) = max(U_i, g_{i+1}(p+1)
+/// − L(p+1) − pen(p) + eps)`. A function of its own (inline, the loop is not
+/// vectorised).
+#[inline(always)]
+fn backward_chain_body(
+    out: &mut [f32],
+    (g1, lq, pen): (&[f32], &[u16], &[f32]),
+    unit: f32,
+    ui: f32,
+    eps: f32,
+) {
+    for (((o, &gx), &l), &pe) in out.iter_mut().zip(g1).zip(lq).zip(pen) {
+        let v = ((gx - decode(l, unit)) - pe) + eps;
+        *o = if v > ui { v } else { ui };
     }
 }
 
@@ -1453,6 +1532,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
     let lay = &plan.sg.layout;
     let BoundedWs {
         lb,
+        lb_units,
         slots,
         g,
         reach,
@@ -1460,7 +1540,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
         u,
         ..
     } = b;
-    let rows = plan.lb_rows(lb, slots, n);
+    let rows = plan.lb_rows((lb, lb_units), slots, n);
     // No pruning at or before the last step whose U is unknown.
     let inf_until = u.iter().rposition(|x| !x.is_finite());
     let last = len - 1;
@@ -1506,30 +1586,29 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             continue;
         }
         let ui = up(u[i]);
-        let l1 = &rows.get(i + 1)[..n];
+        let l1 = rows.get(i + 1);
+        let (lq, unit) = (&l1.q[..n], l1.unit);
         let pen = &plan.chain_pen_dn[qk][..n];
         let (lo, hi) = g.split_at_mut((i + 1) * n);
         let (gi, g1) = (&mut lo[i * n..], &hi[..n]);
-        for (((o, &gx), &l), &pe) in gi[..n - 1]
-            .iter_mut()
-            .zip(&g1[1..])
-            .zip(&l1[1..])
-            .zip(&pen[..n - 1])
-        {
-            let v = ((gx - l) - pe) + eps;
-            *o = if v > ui { v } else { ui };
-        }
+        backward_chain(
+            &mut gi[..n - 1],
+            (&g1[1..n], &lq[1..n], &pen[..n - 1]),
+            unit,
+            ui,
+            eps,
+        );
         gi[n - 1] = ui;
         let soa = &plan.exc_soa;
         let m = soa.from.len();
         let (from, to, epen) = (&soa.from[..m], &soa.to[..m], &plan.exc_pen_dn[qk][..m]);
         for k in 0..m {
             let t = to[k] as usize;
-            let v = ((g1[t] - l1[t]) - epen[k]) + eps;
+            let v = ((g1[t] - decode(lq[t], unit)) - epen[k]) + eps;
             let f = from[k] as usize;
-            if v > gi[f] {
-                gi[f] = v;
-            }
+            // `max` is branch-free, and like `>` it ignores a NaN `v`
+            // (∞ − ∞).
+            gi[f] = v.max(gi[f]);
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod cmd;
 pub mod cost;
 pub mod golden;
 pub mod npy;
+mod qrow;
 pub mod results;
 pub mod search;
 pub mod simd;
