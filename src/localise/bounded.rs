@@ -949,6 +949,8 @@ struct Witnesses {
     started: bool,
     /// Scratch: the ways on from one location.
     ways: Vec<(f64, u32)>,
+    /// Scratch: the candidate roots (bound, position).
+    roots: Vec<(f32, u32)>,
 }
 
 /// What the witnesses read: the route's bounds, reach rows and turn bits.
@@ -998,10 +1000,13 @@ impl Witnesses {
         let lay = &cx.plan.sg.layout;
         let n = lay.node.len();
         let row0 = cx.rows.get(0);
-        let mut roots: Vec<(f32, u32)> = (0..n)
-            .filter(|&p| cx.reach[p] as usize + 1 >= cx.len)
-            .map(|p| (row0.at(p), p as u32))
-            .collect();
+        let mut roots = std::mem::take(&mut self.roots);
+        roots.clear();
+        roots.extend(
+            (0..n)
+                .filter(|&p| cx.reach[p] as usize + 1 >= cx.len)
+                .map(|p| (row0.at(p), p as u32)),
+        );
         // Roots beyond the best few are seldom reached: select, then sort.
         let order = |a: &(f32, u32), b: &(f32, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
         let head = (4 * WITNESSES).min(roots.len());
@@ -1023,6 +1028,7 @@ impl Witnesses {
                 self.paths.push((path, score));
             }
         }
+        self.roots = roots;
     }
 
     /// Extends `path` (score bound `score`) to `i + 1` locations, trying
