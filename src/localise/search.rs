@@ -175,9 +175,20 @@ impl<M: CostModel + ?Sized> RowBounds for ExactRows<'_, M> {
 }
 
 /// The largest `f32` not above `x` (`x` finite or infinite).
+///
+/// Branch-free (rounding goes up about half the time): one step down in
+/// the bit pattern is one `f32` down, away from zero for a negative value
+/// (`f` is never `+0.0` above `x`, since a negative `x` rounds to `−0.0`).
+#[inline]
 pub fn down_f32(x: f64) -> f32 {
     let f = x as f32;
-    if f64::from(f) > x { f.next_down() } else { f }
+    let up = u32::from(f64::from(f) > x);
+    let bits = f.to_bits();
+    f32::from_bits(if f.is_sign_negative() {
+        bits + up
+    } else {
+        bits - up
+    })
 }
 
 /// A memo of one step's values by index (a location or a CSR edge),
@@ -725,4 +736,43 @@ fn count_paths(graph: &AreaGraph, max_len: usize) -> Option<PathCounts> {
         max_walks.push(w.iter().copied().max().unwrap_or(0));
     }
     Some(PathCounts { paths, max_walks })
+}
+
+#[cfg(test)]
+mod down_tests {
+    use super::down_f32;
+    use proptest::prelude::*;
+
+    fn reference(x: f64) -> f32 {
+        let f = x as f32;
+        if f64::from(f) > x { f.next_down() } else { f }
+    }
+
+    #[test]
+    fn special_values_round_down() {
+        for x in [
+            0.0,
+            -0.0,
+            1e-50,
+            -1e-50,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::from(f32::MAX),
+            f64::from(f32::MIN_POSITIVE) / 3.0,
+            0.1,
+            -0.1,
+        ] {
+            assert_eq!(down_f32(x).to_bits(), reference(x).to_bits(), "{x}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn matches_next_down(x in proptest::num::f64::ANY) {
+            prop_assume!(!x.is_nan());
+            prop_assert_eq!(down_f32(x).to_bits(), reference(x).to_bits());
+        }
+    }
 }
