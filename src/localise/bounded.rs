@@ -22,7 +22,9 @@
 //! tree of [`super::search`], exact `f64` costs, the authors' tie order).
 //!
 //! * `L` comes from [`CostModel::bounds`]: for descriptor costs an `f32`
-//!   SIMD distance with a proven error margin. For a model with edge costs
+//!   SIMD distance with a proven error margin. It is stored in 16-bit fixed
+//!   point rounded down ([`super::qrow`]), so still a lower bound. For a
+//!   model with edge costs
 //!   ([`CostModel::edge_costs`], the AR localiser), every edge's exact cost
 //!   is tabulated per step and route, and `L_j(s)` is the least cost of an
 //!   edge into `s` (the step's cost whatever the previous location).

@@ -154,7 +154,9 @@ pub trait RowBounds: Sync {
 
     /// Whether every bound [`RowBounds::row`] writes is the exact cost (as
     /// for Hamming distances, small integers): the bounded engine then takes
-    /// a candidate's cost from the row instead of computing it again.
+    /// a candidate's cost from the row instead of computing it again. Such
+    /// costs must be integers up to 65 535, which its 16-bit rows keep
+    /// exactly.
     fn exact(&self) -> bool {
         false
     }
