@@ -51,7 +51,7 @@ fn bench(c: &mut Criterion) {
             "{features}{}_keep{keep}",
             if hard { "_turns30" } else { "" }
         );
-        let cost = DescriptorCost { features: &f };
+        let cost = DescriptorCost::new(&f);
         engines(&mut g, &name, &|engine| {
             localise_engine(&sg, &area.routes, Some(&turns), &cost, &cfg, &name, engine);
         });

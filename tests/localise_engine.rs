@@ -166,7 +166,7 @@ proptest! {
         let route = route_of(&graph, &c.walk);
         let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
         let q = Query { route: &route, turns: &turns };
-        let cost = DescriptorCost { features: &features };
+        let cost = DescriptorCost::new(&features);
         let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
         let plan = BoundedPlan::new(&sg, &cost, &c.cfg).expect("keep >= 100 uses the bounded engine");
@@ -190,7 +190,7 @@ proptest! {
         let route = route_of(&graph, &c.walk);
         let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
         let q = Query { route: &route, turns: &turns };
-        let cost = DescriptorCost { features: &features };
+        let cost = DescriptorCost::new(&features);
         let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
         let mut ws = Workspace::default();
@@ -223,9 +223,7 @@ fn bounded_engine_mostly_certifies() {
             route: &route,
             turns: &turns,
         };
-        let cost = DescriptorCost {
-            features: &features,
-        };
+        let cost = DescriptorCost::new(&features);
         let (want, _) = brute_search_route(&graph, &cost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
         let plan = BoundedPlan::new(&sg, &cost, &c.cfg).unwrap();

@@ -51,7 +51,7 @@ fn run(area: &GoldenArea, sg: &SearchGraph<'_>, (features, turns, keep): Config)
         sg,
         &area.routes,
         bits.as_ref(),
-        &DescriptorCost { features: &f },
+        &DescriptorCost::new(&f),
         &cfg,
         &label,
     )

@@ -218,7 +218,7 @@ pub fn evaluate_area_full(
             });
         };
     for (name, f) in &features {
-        let cost = DescriptorCost { features: f };
+        let cost = DescriptorCost::new(f);
         let fam = if name.starts_with("bsd") { "BSD" } else { "ES" };
         for keep in [100.0, 50.0] {
             if name == "es_s2" && keep < 100.0 {
@@ -252,7 +252,7 @@ pub fn evaluate_area_full(
         run(
             method_label_soft("es_s1", Some(30), Some(p), 100.0),
             "ES",
-            &DescriptorCost { features: s1 },
+            &DescriptorCost::new(s1),
             TurnMode::Soft(p),
             100.0,
         );

@@ -103,12 +103,7 @@ pub fn run(a: LocaliseArgs) -> anyhow::Result<()> {
     let sg = SearchGraph::new(&area.graph, area.routes.route_len());
     let label = |f: &str| method_label_soft(f, a.turns, a.turn_penalty, a.keep);
     let (cost, label): (Box<dyn CostModel>, String) = match a.method {
-        Method::Authors => (
-            Box::new(DescriptorCost {
-                features: &pairs[0],
-            }),
-            label(&a.features),
-        ),
+        Method::Authors => (Box::new(DescriptorCost::new(&pairs[0])), label(&a.features)),
         Method::Fused => (
             Box::new(FusedCost::new(pairs.iter().collect())),
             label("fused_s1s2"),

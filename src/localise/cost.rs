@@ -9,6 +9,23 @@ use super::simd;
 pub struct DescriptorCost<'a> {
     /// The descriptors.
     pub features: &'a FeaturePair,
+    /// For Euclidean costs, the map descriptors as `f64` columns
+    /// ([`simd::map_columns`]): whole rows (the tree engine's early steps)
+    /// then need no transposition of their own. Empty otherwise.
+    columns: Vec<f64>,
+}
+
+impl<'a> DescriptorCost<'a> {
+    /// The cost model of `features`.
+    pub fn new(features: &'a FeaturePair) -> Self {
+        let columns = match features.metric {
+            Metric::Euclidean if features.image.dim == features.map.dim => {
+                simd::map_columns(&features.map.data, features.map.dim)
+            }
+            _ => Vec::new(),
+        };
+        DescriptorCost { features, columns }
+    }
 }
 
 impl CostModel for DescriptorCost<'_> {
@@ -17,7 +34,13 @@ impl CostModel for DescriptorCost<'_> {
     }
 
     fn cost_row(&self, _step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
-        self.features.cost_row(q, out);
+        if self.columns.is_empty() {
+            self.features.cost_row(q, out);
+        } else {
+            out.clear();
+            out.resize(self.features.map.rows(), 0.0);
+            simd::euclid_exact_cols(self.features.image.row(q as usize), &self.columns, out);
+        }
         debug_assert_eq!(out.len(), n);
     }
 

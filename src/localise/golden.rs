@@ -144,13 +144,19 @@ impl AreaGraph {
 /// The authors' turn bit: the heading change wrapped to [−180, 180] exceeds
 /// `t_deg` (strictly).
 pub fn turn_bit(yaw_from: i32, yaw_to: i32, t_deg: f64) -> bool {
+    f64::from(turn_angle(yaw_from, yaw_to)) > t_deg
+}
+
+/// The size of the heading change `yaw_from → yaw_to` wrapped to
+/// [−180, 180], in integer degrees (what [`turn_bit`] compares).
+pub fn turn_angle(yaw_from: i32, yaw_to: i32) -> i32 {
     let mut d = yaw_to - yaw_from;
     if d > 180 {
         d -= 360;
     } else if d < -180 {
         d += 360;
     }
-    f64::from(d.abs()) > t_deg
+    d.abs()
 }
 
 /// Test routes: each a walk along successors, all of the same length.

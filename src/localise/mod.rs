@@ -183,7 +183,7 @@ pub fn calibrated_ar(
     turns: Option<&TurnBits>,
     cfg: &SearchConfig,
 ) -> var::VarCost {
-    let first = DescriptorCost { features: pairs[0] };
+    let first = DescriptorCost::new(pairs[0]);
     let authors = SearchConfig {
         keep_pct: 100.0,
         ..*cfg

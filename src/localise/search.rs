@@ -13,7 +13,7 @@
 use std::cmp::Ordering;
 
 use super::bounded::Layout;
-use super::golden::{AreaGraph, turn_bit};
+use super::golden::{AreaGraph, turn_angle};
 
 /// How the turn bits enter the search.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -317,6 +317,10 @@ pub struct SearchGraph<'g> {
     /// cannot contain `s`, so the revisit walk is skipped.
     pub(crate) back_dist: Vec<u16>,
     pub(crate) edge_start: Vec<u32>,
+    /// For edge `v → s` (CSR position), its [`turn_angle`]: the search
+    /// tests turn rules per edge, and the headings of random locations are
+    /// far apart in memory.
+    pub(crate) turn_deg: Vec<i32>,
     /// Chain layout for the bounded engine's vectorised passes.
     pub(crate) layout: Layout,
     /// Up to which length [`SearchGraph::path_counts`] counts.
@@ -388,10 +392,18 @@ impl<'g> SearchGraph<'g> {
             edge_start.push(back_dist.len() as u32);
         }
         let layout = Layout::new(graph, &edge_start);
+        let turn_deg = (0..n as u32)
+            .flat_map(|v| {
+                let yv = graph.yaw(v);
+                graph.successors(v).iter().map(move |&s| (yv, s))
+            })
+            .map(|(yv, s)| turn_angle(yv, graph.yaw(s)))
+            .collect();
         SearchGraph {
             graph,
             back_dist,
             edge_start,
+            turn_deg,
             layout,
             max_len,
             counts: std::sync::OnceLock::new(),
@@ -448,9 +460,12 @@ impl Tree {
 }
 
 /// A step scores every location at once ([`CostModel::cost_row`]) when it
-/// has at least one candidate per this many locations: a row is about 8×
-/// cheaper per location than single costs, and candidates share locations.
-const DENSE_ROW_SHARE: usize = 2;
+/// has at least one candidate per this many locations: a Euclidean row is
+/// about 10× cheaper per location than single costs (one distance alone is
+/// a chain of dependent additions), and candidates share locations. On
+/// Union Square 4 was a little faster than 2 or 8 for ES; BSD's rows are
+/// not vectorised, and 8 was slower there.
+const DENSE_ROW_SHARE: usize = 4;
 
 /// Step `step`'s cost of every location into `row` (`n` values), by
 /// [`CostModel::cost_row`] or, should that give another length, one by one.
@@ -573,13 +588,16 @@ impl SearchGraph<'_> {
         cfg: &SearchConfig,
         qbit: Option<bool>,
     ) -> Option<f64> {
+        let e = self.edge_start[v as usize] as usize + o;
+        // The turn rule first: it is one load, and under the hard constraint
+        // it drops about half the steps before their revisit walk.
+        let penalty = turn_rule(cfg, self.turn_deg[e], qbit)?;
         // A candidate of m locations has m-1 edges; one with fewer than the
         // shortest way back from s cannot contain s.
-        let e = self.edge_start[v as usize] as usize + o;
         if (self.back_dist[e] as usize) < m && tree.on_path(c, s) {
             return None;
         }
-        turn_penalty(self.graph, cfg, v, s, qbit)
+        Some(penalty)
     }
 }
 
@@ -594,15 +612,22 @@ pub(crate) fn turn_penalty(
     s: u32,
     qbit: Option<bool>,
 ) -> Option<f64> {
+    turn_rule(cfg, turn_angle(graph.yaw(v), graph.yaw(s)), qbit)
+}
+
+/// [`turn_penalty`] of a step whose heading changes by `angle`
+/// ([`turn_angle`]).
+#[inline]
+pub(crate) fn turn_rule(cfg: &SearchConfig, angle: i32, qbit: Option<bool>) -> Option<f64> {
     let Some(q) = qbit else {
         return Some(0.0);
     };
     if cfg.turns == TurnMode::Off {
         // Bits may be given without a constraint (one turn file serves
-        // every configuration); the headings then need not be looked up.
+        // every configuration).
         return Some(0.0);
     }
-    let differs = turn_bit(graph.yaw(v), graph.yaw(s), cfg.turn_threshold_deg) != q;
+    let differs = (f64::from(angle) > cfg.turn_threshold_deg) != q;
     match cfg.turns {
         TurnMode::Hard if differs => None,
         TurnMode::Soft(p) if differs => Some(p),

@@ -225,49 +225,53 @@ fn hamming8_body(x: u8, bytes: &[u8], out: &mut [f32]) {
 
 /// Exact Euclidean costs of one query descriptor `x` against every row of
 /// `map` (`dim` values per row), in `f64`: bit for bit
-/// [`super::golden::step_cost`], since each lane sums its squared
-/// differences in the same order; 32 rows at a time, so the additions of
-/// different rows overlap instead of waiting on one another.
+/// [`super::golden::step_cost`]. Transposes the map first
+/// ([`map_columns`]); a caller with many rows to compute keeps the columns
+/// and calls [`euclid_exact_cols`].
 pub fn euclid_exact_row(x: &[f32], map: &[f32], out: &mut [f64]) {
-    euclid_exact(x, map, out);
+    euclid_exact_cols(x, &map_columns(map, x.len()), out);
 }
 
-dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], map: &[f32], out: &mut [f64]));
+/// Map descriptors (`dim` values per row) as `f64` columns, dimension-major
+/// (`dim × rows`): the layout in which [`euclid_exact_cols`] runs over
+/// contiguous rows.
+pub fn map_columns(map: &[f32], dim: usize) -> Vec<f64> {
+    let rows = map.len().checked_div(dim).unwrap_or(0);
+    let mut cols = vec![0.0; dim * rows];
+    for (r, row) in map.chunks_exact(dim.max(1)).take(rows).enumerate() {
+        for (d, &y) in row.iter().enumerate() {
+            cols[d * rows + r] = f64::from(y);
+        }
+    }
+    cols
+}
+
+/// [`euclid_exact_row`] against map columns ([`map_columns`]); `out` is as
+/// long as the map has rows. Each lane sums its squared differences in the
+/// same order as [`super::golden::step_cost`], so the bits are the same; 32
+/// rows at a time, so the additions of different rows overlap instead of
+/// waiting on one another.
+pub fn euclid_exact_cols(x: &[f32], cols: &[f64], out: &mut [f64]) {
+    euclid_exact(x, cols, out);
+}
+
+dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], cols: &[f64], out: &mut [f64]));
 
 #[inline(always)]
-fn euclid_exact_body(x: &[f32], map: &[f32], out: &mut [f64]) {
-    // 32 rows: eight independent vectors of sums, enough to hide the
-    // latency of the additions.
+fn euclid_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
     const LANES: usize = 32;
-    const MAX_DIM: usize = 64;
-    let dim = x.len();
+    let (rows, dim) = (out.len(), x.len());
     if dim == 0 {
         out.fill(0.0);
         return;
     }
-    let rows = out.len();
-    let map = &map[..rows * dim];
-    // Rows go through a small transposed block (dimension-major), so the
-    // lanes are contiguous.
-    let full = if dim <= MAX_DIM {
-        rows / LANES * LANES
-    } else {
-        0
-    };
-    let mut t = [[0f64; LANES]; MAX_DIM];
-    for (block, o) in map[..full * dim]
-        .chunks_exact(LANES * dim)
-        .zip(out[..full].chunks_exact_mut(LANES))
-    {
-        for (j, row) in block.chunks_exact(dim).enumerate() {
-            for (td, &y) in t.iter_mut().zip(row) {
-                td[j] = f64::from(y);
-            }
-        }
+    let cols = &cols[..dim * rows];
+    let full = rows / LANES * LANES;
+    for (b, o) in out[..full].chunks_exact_mut(LANES).enumerate() {
         let mut acc = [-0.0f64; LANES];
-        for (&xd, td) in x.iter().zip(&t) {
+        for (col, &xd) in cols.chunks_exact(rows).zip(x) {
             let xd = f64::from(xd);
-            for (a, &y) in acc.iter_mut().zip(td) {
+            for (a, &y) in acc.iter_mut().zip(&col[b * LANES..(b + 1) * LANES]) {
                 let u = xd - y;
                 *a += u * u;
             }
@@ -276,12 +280,50 @@ fn euclid_exact_body(x: &[f32], map: &[f32], out: &mut [f64]) {
             *o = a.sqrt();
         }
     }
-    for (row, o) in map[full * dim..].chunks_exact(dim).zip(&mut out[full..]) {
+    for (j, o) in out.iter_mut().enumerate().skip(full) {
         let mut a = -0.0f64;
-        for (&xd, &y) in x.iter().zip(row) {
-            let t = f64::from(xd) - f64::from(y);
-            a += t * t;
+        for (col, &xd) in cols.chunks_exact(rows).zip(x) {
+            let u = f64::from(xd) - col[j];
+            a += u * u;
         }
         *o = a.sqrt();
+    }
+}
+
+#[cfg(test)]
+mod exact_tests {
+    use super::{euclid_exact_cols, euclid_exact_row, map_columns};
+    use crate::localise::golden::{Metric, step_cost};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Whole rows are bit for bit the single costs, for any number of
+        /// rows (full 32-row blocks and the rest) and any dimension.
+        #[test]
+        fn rows_are_the_single_costs(
+            dim in 1usize..24,
+            rows in 0usize..80,
+            seed in any::<u64>(),
+        ) {
+            let mut s = seed | 1;
+            let mut next = || {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 7.0
+            };
+            let map: Vec<f32> = (0..rows * dim).map(|_| next()).collect();
+            let x: Vec<f32> = (0..dim).map(|_| next()).collect();
+            let cols = map_columns(&map, dim);
+            let mut out = vec![f64::NAN; rows];
+            euclid_exact_cols(&x, &cols, &mut out);
+            let mut again = vec![f64::NAN; rows];
+            euclid_exact_row(&x, &map, &mut again);
+            for (r, (&o, &a)) in out.iter().zip(&again).enumerate() {
+                let want = step_cost(Metric::Euclidean, &x, &map[r * dim..(r + 1) * dim]);
+                prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", r);
+                prop_assert_eq!(a.to_bits(), want.to_bits(), "row {}", r);
+            }
+        }
     }
 }
