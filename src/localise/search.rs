@@ -653,15 +653,21 @@ pub(crate) fn cull(tree: &Tree, cur: &mut Vec<u32>, keep: usize) {
     } else if keep == 0 {
         cur.clear();
     } else {
-        // Scores beside the ids: the selection then compares contiguous
-        // keys and reaches into the tree only on a tie.
+        // First the cut's score, by a selection on scores alone; only the
+        // candidates tied at the cut are then ordered through the tree
+        // (with small integer costs, BSD's, ties are many and each tie-break
+        // walks up the parents).
         let mut keys: Vec<(f64, u32)> = cur.iter().map(|&c| (tree.score[c as usize], c)).collect();
-        keys.select_nth_unstable_by(keep - 1, |a, b| match a.0.partial_cmp(&b.0) {
-            Some(Ordering::Equal) | None => tree.cmp(a.1, b.1),
-            Some(o) => o,
-        });
+        let (_, &mut (cut, _), _) =
+            keys.select_nth_unstable_by(keep - 1, |a, b| a.0.total_cmp(&b.0));
         cur.clear();
-        cur.extend(keys[..keep].iter().map(|k| k.1));
+        cur.extend(keys.iter().filter(|k| k.0 < cut).map(|k| k.1));
+        let mut tied: Vec<(f64, u32)> = keys.into_iter().filter(|k| k.0 == cut).collect();
+        let need = keep - cur.len();
+        if need < tied.len() {
+            tied.select_nth_unstable_by(need - 1, |a, b| tree.cmp(a.1, b.1));
+        }
+        cur.extend(tied[..need].iter().map(|k| k.1));
     }
 }
 
