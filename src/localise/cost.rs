@@ -9,20 +9,19 @@ use super::simd;
 pub struct DescriptorCost<'a> {
     /// The descriptors.
     pub features: &'a FeaturePair,
-    /// For Euclidean costs, the map descriptors as `f64` columns
-    /// ([`simd::map_columns`]): whole rows (the tree engine's early steps)
-    /// then need no transposition of their own. Empty otherwise.
+    /// The map descriptors as `f64` columns ([`simd::map_columns`]): whole
+    /// rows (the tree engine's early steps) are then vectorised and need no
+    /// transposition of their own. Empty if the two sides' dimensions differ.
     columns: Vec<f64>,
 }
 
 impl<'a> DescriptorCost<'a> {
     /// The cost model of `features`.
     pub fn new(features: &'a FeaturePair) -> Self {
-        let columns = match features.metric {
-            Metric::Euclidean if features.image.dim == features.map.dim => {
-                simd::map_columns(&features.map.data, features.map.dim)
-            }
-            _ => Vec::new(),
+        let columns = if features.image.dim == features.map.dim {
+            simd::map_columns(&features.map.data, features.map.dim)
+        } else {
+            Vec::new()
         };
         DescriptorCost { features, columns }
     }
@@ -39,7 +38,11 @@ impl CostModel for DescriptorCost<'_> {
         } else {
             out.clear();
             out.resize(self.features.map.rows(), 0.0);
-            simd::euclid_exact_cols(self.features.image.row(q as usize), &self.columns, out);
+            let x = self.features.image.row(q as usize);
+            match self.features.metric {
+                Metric::Euclidean => simd::euclid_exact_cols(x, &self.columns, out),
+                Metric::Hamming => simd::hamming_exact_cols(x, &self.columns, out),
+            }
         }
         debug_assert_eq!(out.len(), n);
     }

@@ -463,8 +463,7 @@ impl Tree {
 /// has at least one candidate per this many locations: a Euclidean row is
 /// about 10× cheaper per location than single costs (one distance alone is
 /// a chain of dependent additions), and candidates share locations. On
-/// Union Square 4 was a little faster than 2 or 8 for ES; BSD's rows are
-/// not vectorised, and 8 was slower there.
+/// Union Square 4 was a little faster than 2 or 8 for ES.
 const DENSE_ROW_SHARE: usize = 4;
 
 /// Step `step`'s cost of every location into `row` (`n` values), by

@@ -255,6 +255,31 @@ pub fn euclid_exact_cols(x: &[f32], cols: &[f64], out: &mut [f64]) {
     euclid_exact(x, cols, out);
 }
 
+/// Exact Hamming costs (differing values, as [`super::golden::step_cost`])
+/// of one query descriptor `x` against map columns ([`map_columns`]); `out`
+/// is as long as the map has rows. Counts are small integers, exact in any
+/// order.
+pub fn hamming_exact_cols(x: &[f32], cols: &[f64], out: &mut [f64]) {
+    hamming_exact(x, cols, out);
+}
+
+dispatch!(hamming_exact, hamming_exact_avx2, hamming_exact_body, (x: &[f32], cols: &[f64], out: &mut [f64]));
+
+#[inline(always)]
+fn hamming_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
+    let rows = out.len();
+    out.fill(0.0);
+    if rows == 0 {
+        return;
+    }
+    for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
+        let xd = f64::from(xd);
+        for (o, &y) in out.iter_mut().zip(col) {
+            *o += f64::from(u8::from(xd != y));
+        }
+    }
+}
+
 dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], cols: &[f64], out: &mut [f64]));
 
 #[inline(always)]
@@ -292,7 +317,7 @@ fn euclid_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
 
 #[cfg(test)]
 mod exact_tests {
-    use super::{euclid_exact_cols, euclid_exact_row, map_columns};
+    use super::{euclid_exact_cols, euclid_exact_row, hamming_exact_cols, map_columns};
     use crate::localise::golden::{Metric, step_cost};
     use proptest::prelude::*;
 
@@ -323,6 +348,25 @@ mod exact_tests {
                 let want = step_cost(Metric::Euclidean, &x, &map[r * dim..(r + 1) * dim]);
                 prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", r);
                 prop_assert_eq!(a.to_bits(), want.to_bits(), "row {}", r);
+            }
+        }
+
+        /// Whole Hamming rows are the single costs (values drawn from a
+        /// few, so that many are equal; zeros of both signs included).
+        #[test]
+        fn hamming_rows_are_the_single_costs(
+            dim in 1usize..24,
+            rows in 0usize..80,
+            picks in proptest::collection::vec(0usize..4, 24 * 81),
+        ) {
+            let value = |k: usize| [0.0f32, -0.0, 1.0, 2.5][picks[k]];
+            let map: Vec<f32> = (0..rows * dim).map(value).collect();
+            let x: Vec<f32> = (0..dim).map(|d| value(rows * dim + d)).collect();
+            let mut out = vec![f64::NAN; rows];
+            hamming_exact_cols(&x, &map_columns(&map, dim), &mut out);
+            for (r, &o) in out.iter().enumerate() {
+                let want = step_cost(Metric::Hamming, &x, &map[r * dim..(r + 1) * dim]);
+                prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", r);
             }
         }
     }
