@@ -80,7 +80,7 @@ use super::golden::AreaGraph;
 use super::qrow::{QRow, decode, quantise};
 use super::search::{
     CostModel, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode,
-    Workspace, cull, down_f32, search_route, select_top, turn_penalty,
+    Workspace, cull, down_f32, search_route, select_top, turn_penalty, turn_rule,
 };
 use super::simd::dispatch;
 
@@ -949,8 +949,10 @@ struct Witnesses {
     /// removed.
     paths: Vec<(Vec<u32>, f64)>,
     started: bool,
-    /// Scratch: the ways on from one location.
+    /// Scratch: the ways on from one location; per depth of a witness's
+    /// depth-first search (reused, so the search allocates nothing).
     ways: Vec<(f64, u32)>,
+    pool: Vec<Vec<(f64, u32)>>,
     /// Scratch: the candidate roots (bound, position).
     roots: Vec<(f32, u32)>,
 }
@@ -974,15 +976,16 @@ impl WitnessCtx<'_, '_> {
         let row = self.rows.get(m);
         let qbit = self.turns.get(m - 1).copied();
         out.clear();
-        for &s in sg.graph.successors(v) {
+        let e0 = sg.edge_start[v as usize] as usize;
+        for (o, &s) in sg.graph.successors(v).iter().enumerate() {
+            let Some(pen) = turn_rule(&self.plan.cfg, sg.turn_deg[e0 + o], qbit) else {
+                continue;
+            };
             let p = sg.layout.pos[s as usize] as usize;
             if (self.reach[m * n + p] as usize) + 1 < self.len || path.contains(&s) {
                 continue;
             }
-            let pen = edge_penalty(sg.graph, &self.plan.cfg, v, s, qbit);
-            if pen.is_finite() {
-                out.push((pen + f64::from(row.at(p)), s));
-            }
+            out.push((pen + f64::from(row.at(p)), s));
         }
     }
 }
@@ -1017,7 +1020,7 @@ impl Witnesses {
             roots.truncate(head);
         }
         roots.sort_unstable_by(order);
-        let mut ways = Vec::new();
+        let mut pool = std::mem::take(&mut self.pool);
         for &(l, p) in &roots {
             if self.paths.len() == WITNESSES {
                 break;
@@ -1025,12 +1028,13 @@ impl Witnesses {
             let mut path = vec![lay.node[p as usize]];
             let mut budget = WITNESS_BUDGET;
             if let Some(score) =
-                Self::deepen(cx, &mut path, f64::from(l), i, &mut budget, &mut ways)
+                Self::deepen(cx, &mut path, f64::from(l), i, &mut budget, &mut pool)
             {
                 self.paths.push((path, score));
             }
         }
         self.roots = roots;
+        self.pool = pool;
     }
 
     /// Extends `path` (score bound `score`) to `i + 1` locations, trying
@@ -1041,7 +1045,7 @@ impl Witnesses {
         score: f64,
         i: usize,
         budget: &mut usize,
-        ways: &mut Vec<(f64, u32)>,
+        pool: &mut Vec<Vec<(f64, u32)>>,
     ) -> Option<f64> {
         let m = path.len();
         if m > i {
@@ -1052,17 +1056,23 @@ impl Witnesses {
         }
         *budget -= 1;
         let v = *path.last().expect("never empty");
-        cx.ways(path, v, m, ways);
-        let mut here = std::mem::take(ways);
+        if pool.len() <= m {
+            pool.resize_with(m + 1, Vec::new);
+        }
+        let mut here = std::mem::take(&mut pool[m]);
+        cx.ways(path, v, m, &mut here);
         here.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+        let mut found = None;
         for &(x, s) in &here {
             path.push(s);
-            if let Some(sc) = Self::deepen(cx, path, score + x, i, budget, ways) {
-                return Some(sc);
+            found = Self::deepen(cx, path, score + x, i, budget, pool);
+            if found.is_some() {
+                break;
             }
             path.pop();
         }
-        None
+        pool[m] = here;
+        found
     }
 
     /// Extends every started lineage into step `m`; a lineage with no way
