@@ -460,10 +460,10 @@ impl Tree {
 }
 
 /// A step scores every location at once ([`CostModel::cost_row`]) when it
-/// has at least one candidate per this many locations: a Euclidean row is
-/// about 10× cheaper per location than single costs (one distance alone is
-/// a chain of dependent additions), and candidates share locations. On
-/// Union Square 4 was a little faster than 2 or 8 for ES.
+/// has at least one candidate per this many locations: a whole row costs
+/// much less per location than single costs (one distance alone is a chain
+/// of dependent additions), and candidates share locations. Measured on
+/// Union Square: 4 was a little faster than 2 or 8 for ES.
 const DENSE_ROW_SHARE: usize = 4;
 
 /// Step `step`'s cost of every location into `row` (`n` values), by
