@@ -107,8 +107,10 @@ impl<'a> FusedCost<'a> {
                 let n = p.image.rows();
                 let step = (n / 64).max(1);
                 let (mut sum, mut count) = (0.0, 0usize);
+                // One transposition of the map for all the sampled rows.
+                let rows = DescriptorCost::new(p);
                 for q in (0..n).step_by(step) {
-                    p.cost_row(q as u32, &mut row);
+                    rows.cost_row(0, q as u32, &mut row, p.map.rows());
                     sum += row.iter().sum::<f64>();
                     count += row.len();
                 }
