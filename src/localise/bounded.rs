@@ -632,15 +632,12 @@ impl<'a> BoundedPlan<'a> {
                 for k in 0..b.beam.len() {
                     let c = b.beam[k];
                     let v = b.ub_tree.loc[c as usize];
-                    let e0 = sg.edge_start[v as usize] as usize;
                     for (o, &s) in graph.successors(v).iter().enumerate() {
-                        if (sg.back_dist[e0 + o] as usize) < i && b.ub_tree.on_path(c, s) {
+                        let Some(pen) =
+                            sg.step_penalty(&b.ub_tree, c, v, (o, s), i, &self.cfg, qbit)
+                        else {
                             continue;
-                        }
-                        let pen = edge_penalty(graph, &self.cfg, v, s, qbit);
-                        if pen.is_infinite() {
-                            continue;
-                        }
+                        };
                         let d = self.step_exact(&mut b.exact, i, query, v, o, s);
                         let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
                         let id = b.ub_tree.push(s, c, sc, o as u8);
@@ -693,18 +690,19 @@ impl<'a> BoundedPlan<'a> {
                 NONE
             } else {
                 let v = lay.node[pp as usize];
-                let repeats =
-                    (self.sg.back_dist[e as usize] as usize) < i && b.ub_tree.on_path(parent, w);
+                let ord = (e - self.sg.edge_start[v as usize]) as u8;
                 let qbit = query.turns.get(i - 1).copied();
-                let pen = edge_penalty(self.sg.graph, &self.cfg, v, w, qbit);
-                if repeats || pen.is_infinite() {
-                    NONE
-                } else {
-                    let ord = (e - self.sg.edge_start[v as usize]) as u8;
+                let step = (ord as usize, w);
+                if let Some(pen) = self
+                    .sg
+                    .step_penalty(&b.ub_tree, parent, v, step, i, &self.cfg, qbit)
+                {
                     let d = self.step_exact(&mut b.exact, i, query, v, ord as usize, w);
                     let sc =
                         b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
                     b.ub_tree.push(w, parent, sc, ord)
+                } else {
+                    NONE
                 }
             }
         };

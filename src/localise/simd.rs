@@ -1,5 +1,7 @@
 //! Vectorised lower bounds of descriptor cost rows for the bounded engine
-//! ([`super::bounded`]): one query descriptor against every map descriptor.
+//! ([`super::bounded`]): one query descriptor against every map descriptor;
+//! and exact rows, bit for bit the single costs, for the tree engine
+//! ([`euclid_exact_cols`], [`hamming_exact_cols`] over [`map_columns`]).
 //!
 //! The map descriptors are stored transposed (dimension-major) in the
 //! engine's position order, so the inner loops run over positions and
