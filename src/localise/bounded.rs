@@ -55,10 +55,12 @@
 //!   only a walk count bounds `n` (at or below `cull_above` the quirk cannot
 //!   fire);
 //! * otherwise *witnesses* show that the quirk drops none of ours: a few
-//!   genuine candidates of the full search from distinct roots, each
-//!   followed greedily along high bounds ([`Witnesses`]). A drop can take at
-//!   most one of these lineages, so more of them scoring above every kept
-//!   candidate than drops so far is proof;
+//!   genuine candidates of the full search from distinct roots. A drop can
+//!   take at most one of these lineages, so more of them scoring above
+//!   every kept candidate than drops so far is proof. Without the hard
+//!   turn constraint the plan's [`FixedLineages`] (fixed paths, scored by
+//!   each route's bounds) are tried first; then the route's own
+//!   [`Witnesses`], followed greedily along high bounds;
 //! * failing that, the worst kept candidate is marked *uncertain* (it may be
 //!   gone from the full search), with its descendants; the route falls back
 //!   to the tree engine only if an uncertain candidate reaches the top-k.
@@ -296,6 +298,9 @@ pub struct BoundedPlan<'a> {
     /// Every count up to the largest of `counts` at which the culling
     /// formula drops one (ascending).
     quirk_counts: Vec<u64>,
+    /// Route-independent witness lineages ([`FixedLineages`]); empty under
+    /// the hard turn constraint.
+    fixed: FixedLineages,
 }
 
 static PLAN_IDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -428,6 +433,11 @@ impl<'a> BoundedPlan<'a> {
             cache: None,
             counts,
             quirk_counts,
+            fixed: if cfg.turns == TurnMode::Hard {
+                FixedLineages::default()
+            } else {
+                FixedLineages::new(sg, sg.max_len())
+            },
         })
     }
     /// Computes once the lower-bound rows of the query locations of
@@ -826,10 +836,12 @@ impl<'a> BoundedPlan<'a> {
                     // Each earlier possible drop may have taken one witness
                     // lineage; one more witness worse than every certain
                     // kept candidate shows this drop takes none of ours.
-                    let certified = !complete && {
-                        witnesses.ensure(&wcx, i);
-                        witnesses.worse_than(tree.score[worst as usize]) > drops.len() - 1
-                    };
+                    let worst_score = tree.score[worst as usize];
+                    let certified = !complete
+                        && (witnesses.fixed_worse_than(&wcx, i, worst_score) >= drops.len() || {
+                            witnesses.ensure(&wcx, i);
+                            witnesses.worse_than(worst_score) >= drops.len()
+                        });
                     if !certified {
                         unc[worst as usize] = true;
                     }
@@ -928,6 +940,85 @@ impl<'a> BoundedPlan<'a> {
 /// How many witness lineages are followed.
 const WITNESSES: usize = 32;
 
+/// How many fixed lineages a plan holds.
+const FIXED_WITNESSES: usize = 64;
+
+/// Witness lineages fixed once per plan where no turn rule forbids an edge
+/// (every configuration but the hard turn constraint): simple paths of the
+/// longest route's length from distinct roots spread over the layout.
+/// Every route then only sums their bounds, instead of following
+/// lineages of its own (which, for most routes, no longer need to start).
+/// Random paths score far above the kept candidates, so they almost always
+/// serve; where they do not, the route's own [`Witnesses`] are tried.
+#[derive(Default)]
+pub(crate) struct FixedLineages {
+    /// Locations per lineage, `lineages × len`.
+    paths: Vec<u32>,
+    /// The CSR edge into each location (unused at step 0), `lineages × len`.
+    edges: Vec<u32>,
+    /// Locations per lineage (0: none).
+    len: usize,
+}
+
+impl FixedLineages {
+    fn new(sg: &SearchGraph<'_>, len: usize) -> FixedLineages {
+        let graph = sg.graph;
+        let n = graph.len();
+        let mut out = FixedLineages {
+            len,
+            ..FixedLineages::default()
+        };
+        if n == 0 || len == 0 {
+            out.len = 0;
+            return out;
+        }
+        // One lineage at most per block of positions, from the first root
+        // of the block with a simple path of `len` locations.
+        let block = (n / FIXED_WITNESSES).max(1);
+        let mut path = Vec::with_capacity(len);
+        let mut edges = Vec::with_capacity(len);
+        let mut stack: Vec<usize> = Vec::with_capacity(len);
+        for b in (0..n).step_by(block) {
+            for p in b..(b + block).min(n) {
+                let root = sg.layout.node[p];
+                path.clear();
+                edges.clear();
+                stack.clear();
+                path.push(root);
+                edges.push(NONE);
+                stack.push(0);
+                let mut budget = WITNESS_BUDGET;
+                while path.len() < len && !path.is_empty() && budget > 0 {
+                    budget -= 1;
+                    let v = *path.last().expect("not empty");
+                    let o = stack.last_mut().expect("not empty");
+                    let succ = graph.successors(v);
+                    match succ[*o..].iter().position(|s| !path.contains(s)) {
+                        Some(k) => {
+                            let at = *o + k;
+                            *o = at + 1;
+                            path.push(succ[at]);
+                            edges.push(sg.edge_start[v as usize] + at as u32);
+                            stack.push(0);
+                        }
+                        None => {
+                            path.pop();
+                            edges.pop();
+                            stack.pop();
+                        }
+                    }
+                }
+                if path.len() == len {
+                    out.paths.extend_from_slice(&path);
+                    out.edges.extend_from_slice(&edges);
+                    break;
+                }
+            }
+        }
+        out
+    }
+}
+
 /// How many path-tree nodes one witness's depth-first search may visit.
 const WITNESS_BUDGET: usize = 256;
 
@@ -953,6 +1044,10 @@ struct Witnesses {
     pool: Vec<Vec<(f64, u32)>>,
     /// Scratch: the candidate roots (bound, position).
     roots: Vec<(f32, u32)>,
+    /// The route's score bounds of the plan's fixed lineages, `lineages ×
+    /// len` (computed at the first step that needs them).
+    fixed: Vec<f64>,
+    fixed_ready: bool,
 }
 
 /// What the witnesses read: the route's bounds, reach rows and turn bits.
@@ -992,6 +1087,44 @@ impl Witnesses {
     fn reset(&mut self) {
         self.started = false;
         self.paths.clear();
+        self.fixed_ready = false;
+    }
+
+    /// How many of the plan's fixed lineages score above `score` at step
+    /// `i` (strictly, by their bounds). Their bounds for the whole route
+    /// are summed at the first call.
+    fn fixed_worse_than(&mut self, cx: &WitnessCtx<'_, '_>, i: usize, score: f64) -> usize {
+        let fixed = &cx.plan.fixed;
+        let len = cx.len;
+        if fixed.len < len {
+            return 0;
+        }
+        if !self.fixed_ready {
+            self.fixed_ready = true;
+            self.fixed.clear();
+            let sg = cx.plan.sg;
+            let lay = &sg.layout;
+            for (path, edges) in fixed
+                .paths
+                .chunks(fixed.len)
+                .zip(fixed.edges.chunks(fixed.len))
+            {
+                let mut acc = 0.0f64;
+                for t in 0..len {
+                    let pen = if t == 0 {
+                        0.0
+                    } else {
+                        let qbit = cx.turns.get(t - 1).copied();
+                        let angle = sg.turn_deg[edges[t] as usize];
+                        turn_rule(&cx.plan.cfg, angle, qbit).unwrap_or(f64::NEG_INFINITY)
+                    };
+                    let p = lay.pos[path[t] as usize] as usize;
+                    acc += pen + f64::from(cx.rows.get(t).at(p));
+                    self.fixed.push(acc);
+                }
+            }
+        }
+        self.fixed.chunks(len).filter(|row| row[i] > score).count()
     }
 
     /// Starts the lineages at step `i` if not yet started.
@@ -1626,5 +1759,64 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             // (∞ − ∞).
             gi[f] = v.max(gi[f]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::localise::golden::Location;
+
+    fn graph(succ: &[Vec<u32>]) -> AreaGraph {
+        let locations = (0..succ.len())
+            .map(|v| Location {
+                yaw_deg: (v * 37 % 360) as i32,
+                highway: false,
+                lat_lon: None,
+            })
+            .collect();
+        AreaGraph::new(locations, succ)
+    }
+
+    #[test]
+    fn fixed_lineages_are_simple_paths_from_distinct_roots() {
+        // A ring of 200 with chords and a dead-end spur: depth-first
+        // searches must back out of the spur and never revisit.
+        let n = 210u32;
+        let mut succ: Vec<Vec<u32>> = (0..n).map(|v| vec![(v + 1) % 200]).collect();
+        for v in (0..200).step_by(7) {
+            succ[v as usize].insert(0, 200 + v % 10);
+        }
+        for v in 200..n {
+            succ[v as usize] = if v < 209 { vec![v + 1] } else { vec![] };
+        }
+        let g = graph(&succ);
+        let sg = SearchGraph::new(&g, 40);
+        let fixed = FixedLineages::new(&sg, 40);
+        assert_eq!(fixed.len, 40);
+        let count = fixed.paths.len() / 40;
+        assert!(count >= 32, "only {count} lineages");
+        let mut roots = std::collections::HashSet::new();
+        for (path, edges) in fixed.paths.chunks(40).zip(fixed.edges.chunks(40)) {
+            assert!(roots.insert(path[0]), "root {} twice", path[0]);
+            let distinct: std::collections::HashSet<_> = path.iter().collect();
+            assert_eq!(distinct.len(), 40, "not simple: {path:?}");
+            for t in 1..40 {
+                let (v, e) = (path[t - 1], edges[t] as usize);
+                let o = e - sg.edge_start[v as usize] as usize;
+                assert_eq!(g.successors(v)[o], path[t], "edge {t} of {path:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn no_fixed_lineages_where_no_path_is_long_enough() {
+        let succ: Vec<Vec<u32>> = (0..10u32)
+            .map(|v| if v < 9 { vec![v + 1] } else { vec![] })
+            .collect();
+        let g = graph(&succ);
+        let sg = SearchGraph::new(&g, 12);
+        assert!(FixedLineages::new(&sg, 12).paths.is_empty());
+        assert_eq!(FixedLineages::new(&sg, 10).paths.len(), 10);
     }
 }

@@ -420,6 +420,11 @@ impl<'g> SearchGraph<'g> {
             .as_ref()
     }
 
+    /// The longest route length searched for.
+    pub(crate) fn max_len(&self) -> usize {
+        self.max_len
+    }
+
     /// The graph searched.
     pub fn graph(&self) -> &AreaGraph {
         self.graph
