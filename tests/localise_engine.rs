@@ -350,13 +350,17 @@ fn ar_calibration_recovers_the_var_model() {
     let want = 0.5 * (s * e[0] * e[0] - 2.0 * q * e[0] * e[1] + p * e[1] * e[1]) / det;
     let got = var.edge_cost(1, 10, 11, 10, 11);
     assert!((got - want).abs() < 1e-9 * want.max(1.0), "{got} vs {want}");
-    // The batched row (four edges at a time) gives the same bits.
-    let from: Vec<u32> = (0..11).map(|e| (e * 37) % 500).collect();
-    let to: Vec<u32> = (0..11).map(|e| (e * 91 + 7) % 500).collect();
-    let mut row = vec![0.0; 11];
-    var.edge_cost_row(3, 42, 43, (&from, &to), &mut row);
-    for (e, &c) in row.iter().enumerate() {
-        let one = var.edge_cost(3, 42, 43, from[e], to[e]);
-        assert_eq!(c.to_bits(), one.to_bits(), "edge {e}");
+    // The prepared rows (sixteen edges at a time, a part block at the end)
+    // give the same bits.
+    for edges in [11u32, 16, 37] {
+        let from: Vec<u32> = (0..edges).map(|e| (e * 37) % 500).collect();
+        let to: Vec<u32> = (0..edges).map(|e| (e * 91 + 7) % 500).collect();
+        let rows = var.edge_rows(&from, &to);
+        let mut row = vec![0.0; edges as usize];
+        rows.row(3, 42, 43, &mut row);
+        for (e, &c) in row.iter().enumerate() {
+            let one = var.edge_cost(3, 42, 43, from[e], to[e]);
+            assert_eq!(c.to_bits(), one.to_bits(), "edge {e} of {edges}");
+        }
     }
 }

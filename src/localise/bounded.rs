@@ -81,8 +81,8 @@ use rayon::prelude::*;
 use super::golden::AreaGraph;
 use super::qrow::{QRow, decode, quantise};
 use super::search::{
-    CostModel, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree, TurnMode,
-    Workspace, cull, down_f32, search_route, select_top, turn_penalty, turn_rule,
+    CostModel, EdgeRows, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree,
+    TurnMode, Workspace, cull, down_f32, search_route, select_top, turn_penalty, turn_rule,
 };
 use super::simd::dispatch;
 
@@ -278,10 +278,9 @@ pub struct BoundedPlan<'a> {
     /// costs of every step are tabulated per route, and a location's lower
     /// bound is the least cost of its in-edges.
     edge: bool,
-    /// Per CSR edge (edge-cost models only): source and target location,
-    /// and the target's position.
-    edge_from: Vec<u32>,
-    edge_to: Vec<u32>,
+    /// Every CSR edge's exact cost at a step (edge-cost models only).
+    edge_rows: Option<Box<dyn EdgeRows + 'a>>,
+    /// Per CSR edge (edge-cost models only): the target's position.
     edge_to_pos: Vec<u32>,
     fallbacks: AtomicUsize,
     /// Candidates dropped by the bounds (all routes).
@@ -377,6 +376,9 @@ impl<'a> BoundedPlan<'a> {
             }
         }
         let edge_to_pos = edge_to.iter().map(|&v| lay.pos[v as usize]).collect();
+        let edge_rows = cost
+            .edge_costs()
+            .then(|| cost.edge_rows(&edge_from, &edge_to));
         let counts = sg.path_counts();
         let most = counts.map_or(0, |c| c.paths.iter().copied().max().unwrap_or(0));
         let quirk_counts = (0..=most)
@@ -422,8 +424,7 @@ impl<'a> BoundedPlan<'a> {
             chain_allow,
             exc_allow,
             edge: cost.edge_costs(),
-            edge_from,
-            edge_to,
+            edge_rows,
             edge_to_pos,
             fallbacks: AtomicUsize::new(0),
             pruned: AtomicUsize::new(0),
@@ -593,8 +594,10 @@ impl<'a> BoundedPlan<'a> {
         let row = &mut b.row_tmp[..n];
         row.fill(f32::INFINITY);
         let ec = &mut b.exact.edge[i * ne..(i + 1) * ne];
-        self.cost
-            .edge_cost_row(i, qp, q, (&self.edge_from, &self.edge_to), ec);
+        self.edge_rows
+            .as_ref()
+            .expect("an edge-cost model has edge rows")
+            .row(i, qp, q, ec);
         for (&c, &p) in ec.iter().zip(&self.edge_to_pos) {
             let p = p as usize;
             row[p] = row[p].min(down_f32(c));

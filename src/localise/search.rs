@@ -137,6 +137,40 @@ pub trait CostModel: Sync {
             *o = self.edge_cost(step, q_prev, q, u, v);
         }
     }
+
+    /// The edges `from[e] → to[e]` prepared for [`EdgeRows::row`] at every
+    /// step: a model may precompute what depends on the edges alone (the
+    /// bounded engine asks for every edge's cost at every step of every
+    /// route). The default calls [`CostModel::edge_cost_row`].
+    fn edge_rows<'s>(&'s self, from: &[u32], to: &[u32]) -> Box<dyn EdgeRows + 's> {
+        Box::new(PlainEdgeRows {
+            model: self,
+            from: from.to_vec(),
+            to: to.to_vec(),
+        })
+    }
+}
+
+/// The exact costs of one fixed list of edges at any step (see
+/// [`CostModel::edge_rows`]).
+pub trait EdgeRows: Sync {
+    /// [`CostModel::edge_cost`] of every edge of the list at step `step ≥ 1`
+    /// (query locations `q_prev → q`) into `out`, bit for bit.
+    fn row(&self, step: usize, q_prev: u32, q: u32, out: &mut [f64]);
+}
+
+/// The default [`EdgeRows`]: [`CostModel::edge_cost_row`] over the list.
+struct PlainEdgeRows<'s, M: ?Sized> {
+    model: &'s M,
+    from: Vec<u32>,
+    to: Vec<u32>,
+}
+
+impl<M: CostModel + ?Sized> EdgeRows for PlainEdgeRows<'_, M> {
+    fn row(&self, step: usize, q_prev: u32, q: u32, out: &mut [f64]) {
+        self.model
+            .edge_cost_row(step, q_prev, q, (&self.from, &self.to), out);
+    }
 }
 
 /// Row lower bounds of a cost model (see [`CostModel::bounds`]).

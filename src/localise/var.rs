@@ -30,11 +30,14 @@
 //! queries), never from the ground truth.
 //!
 //! Scoring stays as cheap as a plain distance: the model is linear, so with
-//! `Σ_e⁻¹ = WᵀW` the innovation `W e_i = (W q_i − W m_v) − (WA q_{i−1} − WA m_u)`
-//! is a difference of descriptors transformed once up front.
+//! `Σ_e⁻¹ = WᵀW` the innovation `W e_i = (W q_i − WA q_{i−1}) − (W m_v − WA m_u)`
+//! is a difference of descriptors transformed once up front. Its map side
+//! depends on the edge `u → v` alone, so the bounded engine's rows of every
+//! edge's cost ([`VarEdgeRows`]) compute it once per edge.
 
 use super::golden::FeaturePair;
-use super::search::CostModel;
+use super::search::{CostModel, EdgeRows};
+use super::simd::dispatch;
 
 /// Relative ridge added to the diagonal of every estimated matrix, so that
 /// few or degenerate pseudo-matches still give a well-posed model.
@@ -296,52 +299,93 @@ impl CostModel for VarCost {
 
     fn edge_cost(&self, _step: usize, q_prev: u32, q: u32, u: u32, v: u32) -> f64 {
         let d = self.dim;
-        let (qn, mn) = (Self::row(&self.q_now, q, d), Self::row(&self.m_now, v, d));
-        let (qp, mp) = (
+        let (qn, qp) = (
+            Self::row(&self.q_now, q, d),
             Self::row(&self.q_prev, q_prev, d),
-            Self::row(&self.m_prev, u, d),
         );
+        let (mn, mp) = (Self::row(&self.m_now, v, d), Self::row(&self.m_prev, u, d));
         let mut s = 0.0;
         for k in 0..d {
-            let e = (qn[k] - mn[k]) - (qp[k] - mp[k]);
+            // The query's change less the map's: each difference depends
+            // on one side only, so [`VarEdgeRows`] precomputes the map's.
+            let e = (qn[k] - qp[k]) - (mn[k] - mp[k]);
             s += e * e;
         }
         s
     }
 
-    /// Four edges at a time, each lane summing in [`Self::edge_cost`]'s
-    /// order (so the same values): one edge's sum is a chain of dependent
-    /// additions, and four independent chains overlap.
-    fn edge_cost_row(
-        &self,
-        step: usize,
-        q_prev: u32,
-        q: u32,
-        (from, to): (&[u32], &[u32]),
-        out: &mut [f64],
-    ) {
-        let d = self.dim;
-        let (qn, qp) = (
-            Self::row(&self.q_now, q, d),
-            Self::row(&self.q_prev, q_prev, d),
-        );
-        let mut quads = out.chunks_exact_mut(4);
-        let mut i = 0;
-        for o in &mut quads {
-            let mn: [&[f64]; 4] = std::array::from_fn(|l| Self::row(&self.m_now, to[i + l], d));
-            let mp: [&[f64]; 4] = std::array::from_fn(|l| Self::row(&self.m_prev, from[i + l], d));
-            let mut s = [0.0f64; 4];
+    fn edge_rows<'s>(&'s self, from: &[u32], to: &[u32]) -> Box<dyn EdgeRows + 's> {
+        Box::new(VarEdgeRows::new(self, from, to))
+    }
+}
+
+/// [`VarCost`]'s edge costs over a fixed edge list: the map side of each
+/// innovation, `W m_v − WA m_u`, is computed once per edge, and a step's
+/// row is then one subtraction, product and sum per edge and dimension,
+/// sixteen edges at a time (each lane summing in [`VarCost::edge_cost`]'s
+/// order, so the same bits).
+struct VarEdgeRows<'a> {
+    var: &'a VarCost,
+    edges: usize,
+    /// Per block of [`EDGE_BLOCK`] edges, dimension-major within the block
+    /// (zero past the last edge).
+    map_side: Vec<f64>,
+}
+
+/// Edges per block of [`VarEdgeRows`].
+const EDGE_BLOCK: usize = 16;
+
+impl<'a> VarEdgeRows<'a> {
+    fn new(var: &'a VarCost, from: &[u32], to: &[u32]) -> Self {
+        let d = var.dim;
+        let edges = from.len();
+        let mut map_side = vec![0.0; edges.div_ceil(EDGE_BLOCK) * EDGE_BLOCK * d];
+        for (e, (&u, &v)) in from.iter().zip(to).enumerate() {
+            let (mn, mp) = (
+                VarCost::row(&var.m_now, v, d),
+                VarCost::row(&var.m_prev, u, d),
+            );
+            let (b, j) = (e / EDGE_BLOCK, e % EDGE_BLOCK);
             for k in 0..d {
-                for l in 0..4 {
-                    let e = (qn[k] - mn[l][k]) - (qp[k] - mp[l][k]);
-                    s[l] += e * e;
-                }
+                map_side[(b * d + k) * EDGE_BLOCK + j] = mn[k] - mp[k];
             }
-            o.copy_from_slice(&s);
-            i += 4;
         }
-        for (j, o) in quads.into_remainder().iter_mut().enumerate() {
-            *o = self.edge_cost(step, q_prev, q, from[i + j], to[i + j]);
+        VarEdgeRows {
+            var,
+            edges,
+            map_side,
         }
+    }
+}
+
+impl EdgeRows for VarEdgeRows<'_> {
+    fn row(&self, _step: usize, q_prev: u32, q: u32, out: &mut [f64]) {
+        let d = self.var.dim;
+        let (qn, qp) = (
+            VarCost::row(&self.var.q_now, q, d),
+            VarCost::row(&self.var.q_prev, q_prev, d),
+        );
+        let change: Vec<f64> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
+        var_edge_row(&change, &self.map_side, &mut out[..self.edges]);
+    }
+}
+
+dispatch!(var_edge_row, var_edge_row_avx2, var_edge_row_body, (change: &[f64], map_side: &[f64], out: &mut [f64]));
+
+#[inline(always)]
+fn var_edge_row_body(change: &[f64], map_side: &[f64], out: &mut [f64]) {
+    let d = change.len();
+    for (blk, o) in map_side
+        .chunks_exact(d * EDGE_BLOCK)
+        .zip(out.chunks_mut(EDGE_BLOCK))
+    {
+        let mut acc = [0.0f64; EDGE_BLOCK];
+        for (col, &c) in blk.chunks_exact(EDGE_BLOCK).zip(change) {
+            for j in 0..EDGE_BLOCK {
+                let e = c - col[j];
+                acc[j] += e * e;
+            }
+        }
+        o.copy_from_slice(&acc[..o.len()]);
     }
 }
