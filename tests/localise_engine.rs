@@ -11,7 +11,10 @@ use yah::localise::bounded::BoundedPlan;
 use yah::localise::brute::brute_search_route;
 use yah::localise::cost::DescriptorCost;
 use yah::localise::golden::{AreaGraph, Descriptors, FeaturePair, Location, Metric};
-use yah::localise::search::{Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route};
+use yah::localise::search::{
+    CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route,
+    search_route_with,
+};
 
 /// A random area: successor lists, yaw, integer descriptors, and a route
 /// (random walk without revisits; may be cut short by a dead end).
@@ -275,8 +278,14 @@ proptest! {
         let mut ws = Workspace::default();
         ws.record_tops = true;
         let got = search_route(&sg, &EdgeTieCost, &c.cfg, q, &mut ws);
-        prop_assert_eq!(got, want);
+        prop_assert_eq!(&got, &want);
         prop_assert_eq!(&ws.tops, &want_tops);
+        // With whole rows of edge costs where a step reaches many edges.
+        let (from, to) = sg.csr_edges();
+        let rows = EdgeTieCost.edge_rows(&from, &to);
+        let got = search_route_with(&sg, &EdgeTieCost, Some(rows.as_ref()), &c.cfg, q, &mut ws);
+        prop_assert_eq!(got, want, "edge rows");
+        prop_assert_eq!(&ws.tops, &want_tops, "edge rows, top candidates");
         let all = SearchConfig { keep_pct: 100.0, ..c.cfg };
         let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &all, q);
         let plan = BoundedPlan::new(&sg, &EdgeTieCost, &all).expect("keep 100 uses the bounded engine");

@@ -82,7 +82,7 @@ use super::golden::AreaGraph;
 use super::qrow::{QRow, decode, quantise};
 use super::search::{
     CostModel, EdgeRows, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree,
-    TurnMode, Workspace, cull, down_f32, search_route, select_top, turn_penalty, turn_rule,
+    TurnMode, Workspace, cull, down_f32, search_route_with, select_top, turn_penalty, turn_rule,
 };
 use super::simd::dispatch;
 
@@ -366,15 +366,11 @@ impl<'a> BoundedPlan<'a> {
                 .map(|(e, _)| edge_penalty(graph, cfg, src(e), dst(e), qbit) as f32)
                 .collect();
         }
-        let (mut edge_from, mut edge_to) = (Vec::new(), Vec::new());
-        if cost.edge_costs() {
-            for u in 0..n as u32 {
-                for &v in graph.successors(u) {
-                    edge_from.push(u);
-                    edge_to.push(v);
-                }
-            }
-        }
+        let (edge_from, edge_to) = if cost.edge_costs() {
+            sg.csr_edges()
+        } else {
+            Default::default()
+        };
         let edge_to_pos = edge_to.iter().map(|&v| lay.pos[v as usize]).collect();
         let edge_rows = cost
             .edge_costs()
@@ -536,7 +532,8 @@ impl<'a> BoundedPlan<'a> {
             Some(r) => r,
             None => {
                 self.fallbacks.fetch_add(1, AtOrd::Relaxed);
-                search_route(self.sg, self.cost, &self.cfg, query, ws)
+                let rows = self.edge_rows.as_deref();
+                search_route_with(self.sg, self.cost, rows, &self.cfg, query, ws)
             }
         }
     }

@@ -27,7 +27,7 @@ use bounded::BoundedPlan;
 use cost::DescriptorCost;
 use golden::{AreaGraph, FeaturePair, GoldenArea, Routes, TurnBits};
 use results::RouteRanks;
-use search::{CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route};
+use search::{CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route_with};
 
 /// Searches every route of `routes` (in parallel) and returns their ranks.
 ///
@@ -90,6 +90,7 @@ pub fn localise_engine(
         Engine::Auto | Engine::Tree => None,
     }
     .map(|p| p.share_rows(&routes.routes));
+    let edge_rows = tree_edge_rows(sg, cost, plan.is_none());
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -100,7 +101,7 @@ pub fn localise_engine(
             let q = Query { route, turns: bits };
             let out = match &plan {
                 Some(p) => p.search_route(q, ws),
-                None => search_route(sg, cost, cfg, q, ws),
+                None => search_route_with(sg, cost, edge_rows.as_deref(), cfg, q, ws),
             };
             bar.inc(1);
             out
@@ -124,6 +125,19 @@ pub fn localise_engine(
     }
 }
 
+/// An edge-cost model's rows of every edge, prepared once for the tree
+/// engine's steps that reach many edges (where `tree` runs it).
+fn tree_edge_rows<'s>(
+    sg: &SearchGraph<'_>,
+    cost: &'s dyn CostModel,
+    tree: bool,
+) -> Option<Box<dyn search::EdgeRows + 's>> {
+    (tree && cost.edge_costs()).then(|| {
+        let (from, to) = sg.csr_edges();
+        cost.edge_rows(&from, &to)
+    })
+}
+
 /// The top-1 candidate of every route at its full length (the path the
 /// search believes in), e.g. as pseudo-matches for calibration.
 pub fn top1_paths(
@@ -134,6 +148,7 @@ pub fn top1_paths(
     cfg: &SearchConfig,
 ) -> Vec<Vec<u32>> {
     let plan = BoundedPlan::new(sg, cost, cfg).map(|p| p.share_rows(&routes.routes));
+    let edge_rows = tree_edge_rows(sg, cost, plan.is_none());
     routes
         .routes
         .par_iter()
@@ -149,7 +164,7 @@ pub fn top1_paths(
                 let q = Query { route, turns: bits };
                 match &plan {
                     Some(p) => p.search_route(q, ws),
-                    None => search_route(sg, cost, cfg, q, ws),
+                    None => search_route_with(sg, cost, edge_rows.as_deref(), cfg, q, ws),
                 };
                 ws.tops
                     .last()

@@ -454,6 +454,19 @@ impl<'g> SearchGraph<'g> {
             .as_ref()
     }
 
+    /// Every directed edge as (source, target) lists, in CSR order (edge
+    /// `e` of [`SearchGraph::edge_start`]).
+    pub fn csr_edges(&self) -> (Vec<u32>, Vec<u32>) {
+        let (mut from, mut to) = (Vec::new(), Vec::new());
+        for u in 0..self.graph.len() as u32 {
+            for &v in self.graph.successors(u) {
+                from.push(u);
+                to.push(v);
+            }
+        }
+        (from, to)
+    }
+
     /// The longest route length searched for.
     pub(crate) fn max_len(&self) -> usize {
         self.max_len
@@ -523,6 +536,26 @@ pub fn search_route(
     query: Query<'_>,
     ws: &mut Workspace,
 ) -> Vec<Rank> {
+    search_route_with(sg, cost, None, cfg, query, ws)
+}
+
+/// One candidate per this many CSR edges, or more, and the tree engine
+/// takes a step's edge costs from a whole row ([`EdgeRows`]) instead of
+/// one by one: a prepared row costs little per edge (the AR model's, about
+/// a twentieth of a single cost).
+const DENSE_EDGE_SHARE: usize = 16;
+
+/// [`search_route`], with `edge_rows` ([`CostModel::edge_rows`] of
+/// [`SearchGraph::csr_edges`]) for an edge-cost model's steps that reach
+/// many edges. The same ranks either way.
+pub fn search_route_with(
+    sg: &SearchGraph<'_>,
+    cost: &dyn CostModel,
+    edge_rows: Option<&dyn EdgeRows>,
+    cfg: &SearchConfig,
+    query: Query<'_>,
+    ws: &mut Workspace,
+) -> Vec<Rank> {
     let graph = sg.graph;
     let len = query.route.len();
     let Workspace {
@@ -570,7 +603,11 @@ pub fn search_route(
         // steps under culling), one whole row costs less than scoring them
         // one by one.
         let dense = !edge && cur.len() * DENSE_ROW_SHARE >= n;
-        if edge {
+        let edge_rows = edge_rows.filter(|_| cur.len() * DENSE_EDGE_SHARE >= graph.edge_count());
+        if let (true, Some(rows)) = (edge, edge_rows) {
+            row.resize(graph.edge_count(), 0.0);
+            rows.row(m, query.route[m - 1], query.route[m], row);
+        } else if edge {
             // Many candidates share their last edge: score each edge once.
             edge_memo.start(graph.edge_count());
         } else if dense {
@@ -587,7 +624,9 @@ pub fn search_route(
                 let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
                     continue;
                 };
-                let d = if edge {
+                let d = if edge && edge_rows.is_some() {
+                    row[sg.edge_start[v as usize] as usize + o]
+                } else if edge {
                     let e = sg.edge_start[v as usize] as usize + o;
                     edge_memo.get_or(e, || {
                         cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
