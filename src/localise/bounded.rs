@@ -1071,7 +1071,7 @@ impl WitnessCtx<'_, '_> {
         out.clear();
         let e0 = sg.edge_start[v as usize] as usize;
         for (o, &s) in sg.graph.successors(v).iter().enumerate() {
-            let Some(pen) = turn_rule(&self.plan.cfg, sg.turn_deg[e0 + o], qbit) else {
+            let Some(pen) = turn_rule(&self.plan.cfg, sg.rules[e0 + o].turn_deg, qbit) else {
                 continue;
             };
             let p = sg.layout.pos[s as usize] as usize;
@@ -1115,7 +1115,7 @@ impl Witnesses {
                         0.0
                     } else {
                         let qbit = cx.turns.get(t - 1).copied();
-                        let angle = sg.turn_deg[edges[t] as usize];
+                        let angle = sg.rules[edges[t] as usize].turn_deg;
                         turn_rule(&cx.plan.cfg, angle, qbit).unwrap_or(f64::NEG_INFINITY)
                     };
                     let p = lay.pos[path[t] as usize] as usize;

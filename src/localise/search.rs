@@ -346,20 +346,27 @@ impl Tree {
 /// Per-edge facts the search needs, computed once per graph.
 pub struct SearchGraph<'g> {
     pub(crate) graph: &'g AreaGraph,
-    /// For edge `v → s` (CSR position), the fewest edges of a directed path
-    /// `s ⇝ v`, capped at `u16::MAX`. A candidate with fewer edges than this
-    /// cannot contain `s`, so the revisit walk is skipped.
-    pub(crate) back_dist: Vec<u16>,
+    /// Per CSR edge, what the extension rule reads ([`EdgeRule`]), in one
+    /// record: the tree engine's inner loop waited on separate arrays.
+    pub(crate) rules: Vec<EdgeRule>,
     pub(crate) edge_start: Vec<u32>,
-    /// For edge `v → s` (CSR position), its [`turn_angle`]: the search
-    /// tests turn rules per edge, and the headings of random locations are
-    /// far apart in memory.
-    pub(crate) turn_deg: Vec<i32>,
     /// Chain layout for the bounded engine's vectorised passes.
     pub(crate) layout: Layout,
     /// Up to which length [`SearchGraph::path_counts`] counts.
     max_len: usize,
     counts: std::sync::OnceLock<Option<PathCounts>>,
+}
+
+/// What [`SearchGraph::step_penalty`] reads of an edge `v → s`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EdgeRule {
+    /// Its [`turn_angle`]: the search tests turn rules per edge, and the
+    /// headings of random locations are far apart in memory.
+    pub(crate) turn_deg: i32,
+    /// The fewest edges of a directed path `s ⇝ v`, capped at `u16::MAX`. A
+    /// candidate with fewer edges than this cannot contain `s`, so the
+    /// revisit walk is skipped.
+    pub(crate) back_dist: u16,
 }
 
 /// How many candidates the full search (no culling, no turn rules) has at
@@ -426,18 +433,21 @@ impl<'g> SearchGraph<'g> {
             edge_start.push(back_dist.len() as u32);
         }
         let layout = Layout::new(graph, &edge_start);
-        let turn_deg = (0..n as u32)
+        let rules = (0..n as u32)
             .flat_map(|v| {
                 let yv = graph.yaw(v);
                 graph.successors(v).iter().map(move |&s| (yv, s))
             })
-            .map(|(yv, s)| turn_angle(yv, graph.yaw(s)))
+            .zip(back_dist)
+            .map(|((yv, s), back_dist)| EdgeRule {
+                turn_deg: turn_angle(yv, graph.yaw(s)),
+                back_dist,
+            })
             .collect();
         SearchGraph {
             graph,
-            back_dist,
+            rules,
             edge_start,
-            turn_deg,
             layout,
             max_len,
             counts: std::sync::OnceLock::new(),
@@ -668,10 +678,11 @@ impl SearchGraph<'_> {
         let e = self.edge_start[v as usize] as usize + o;
         // The turn rule first: it is one load, and under the hard constraint
         // it drops about half the steps before their revisit walk.
-        let penalty = turn_rule(cfg, self.turn_deg[e], qbit)?;
+        let rule = self.rules[e];
+        let penalty = turn_rule(cfg, rule.turn_deg, qbit)?;
         // A candidate of m locations has m-1 edges; one with fewer than the
         // shortest way back from s cannot contain s.
-        if (self.back_dist[e] as usize) < m && tree.on_path(c, s) {
+        if (rule.back_dist as usize) < m && tree.on_path(c, s) {
             return None;
         }
         Some(penalty)
