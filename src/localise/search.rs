@@ -551,8 +551,10 @@ pub fn search_route(
 
 /// One candidate per this many CSR edges, or more, and the tree engine
 /// takes a step's edge costs from a whole row ([`EdgeRows`]) instead of
-/// one by one: a prepared row costs little per edge (the AR model's, about
-/// a twentieth of a single cost).
+/// one by one: a prepared row costs much less per edge (the AR model's is
+/// vectorised over edges; a single cost is a chain of dependent sums).
+/// Chosen by that reasoning, not tuned: with it AR + turns took 254–258
+/// ms against 338 ms one by one (bench, Union Square).
 const DENSE_EDGE_SHARE: usize = 16;
 
 /// [`search_route`], with `edge_rows` ([`CostModel::edge_rows`] of
