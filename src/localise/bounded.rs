@@ -274,11 +274,10 @@ pub struct BoundedPlan<'a> {
     /// Whether each chain edge / other edge is allowed (penalty finite).
     chain_allow: [Vec<u8>; 3],
     exc_allow: [Vec<bool>; 3],
-    /// Steps after the first cost [`CostModel::edge_cost`]: the exact edge
-    /// costs of every step are tabulated per route, and a location's lower
-    /// bound is the least cost of its in-edges.
-    edge: bool,
-    /// Every CSR edge's exact cost at a step (edge-cost models only).
+    /// Every CSR edge's exact cost at a step, for a model whose steps after
+    /// the first cost [`CostModel::edge_cost`] (else `None`): they are
+    /// tabulated per route, and a location's lower bound is the least cost
+    /// of its in-edges.
     edge_rows: Option<Box<dyn EdgeRows + 'a>>,
     /// Per CSR edge (edge-cost models only): the target's position.
     edge_to_pos: Vec<u32>,
@@ -419,7 +418,6 @@ impl<'a> BoundedPlan<'a> {
             exc_in_pen32,
             chain_allow,
             exc_allow,
-            edge: cost.edge_costs(),
             edge_rows,
             edge_to_pos,
             fallbacks: AtomicUsize::new(0),
@@ -448,7 +446,7 @@ impl<'a> BoundedPlan<'a> {
             return self;
         }
         // An edge-cost model uses rows at step 0 only.
-        let steps = if self.edge { 1 } else { usize::MAX };
+        let steps = if self.edge() { 1 } else { usize::MAX };
         let (mut slot_of, mut queries, mut total) = (Vec::new(), Vec::new(), 0usize);
         for &q in routes.iter().flat_map(|r| r.iter().take(steps)) {
             total += 1;
@@ -497,6 +495,12 @@ impl<'a> BoundedPlan<'a> {
             slots,
             n,
         }
+    }
+
+    /// Whether step costs depend on the previous location (an edge-cost
+    /// model).
+    fn edge(&self) -> bool {
+        self.edge_rows.is_some()
     }
 
     /// How many routes so far could not be certified and were re-run on the
@@ -550,13 +554,13 @@ impl<'a> BoundedPlan<'a> {
                 .cache
                 .as_ref()
                 .and_then(|c| c.slot_of.get(q as usize).copied())
-                .filter(|&s| s != NONE && !(self.edge && i > 0));
+                .filter(|&s| s != NONE && !(self.edge() && i > 0));
             if let Some(s) = shared {
                 b.slots.push(s);
                 continue;
             }
             b.row_tmp.resize(n, 0.0);
-            if self.edge && i > 0 {
+            if self.edge() && i > 0 {
                 self.edge_rows(query, i, b);
             } else {
                 self.rows.row(i, q, &mut b.row_tmp);
@@ -613,7 +617,7 @@ impl<'a> BoundedPlan<'a> {
         o: usize,
         v: u32,
     ) -> f64 {
-        if self.edge && step > 0 {
+        if self.edge() && step > 0 {
             let ne = self.sg.graph.edge_count();
             ex.edge[step * ne + self.sg.edge_start[u as usize] as usize + o]
         } else {
@@ -762,7 +766,7 @@ impl<'a> BoundedPlan<'a> {
         let rows = self.lb_rows((lb, lb_units), slots, n);
         let row0 = rows.get(0);
         // Exact rows give every cost but edge costs.
-        let exact_rows = self.rows.exact() && !self.edge;
+        let exact_rows = self.rows.exact() && !self.edge();
         cur.clear();
         drops.clear();
         // The last step at which descendants of pruned candidates may exist
