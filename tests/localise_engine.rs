@@ -371,5 +371,16 @@ fn ar_calibration_recovers_the_var_model() {
             let one = var.edge_cost(3, 42, 43, from[e], to[e]);
             assert_eq!(c.to_bits(), one.to_bits(), "edge {e} of {edges}");
         }
+        // Their `f32` lower bounds stay below, and close.
+        let mut low = vec![0f32; edges as usize];
+        rows.bounds(3, 42, 43, &mut low);
+        for (e, (&l, &c)) in low.iter().zip(&row).enumerate() {
+            let l = f64::from(l);
+            assert!(l <= c, "edge {e}: bound {l} above the cost {c}");
+            assert!(
+                l >= 0.999 * c - 1e-3,
+                "edge {e}: bound {l} far below the cost {c}"
+            );
+        }
     }
 }

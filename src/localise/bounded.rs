@@ -25,9 +25,11 @@
 //!   SIMD distance with a proven error margin. It is stored in 16-bit fixed
 //!   point rounded down ([`super::qrow`]), so still a lower bound. For a
 //!   model with edge costs
-//!   ([`CostModel::edge_costs`], the AR localiser), every edge's exact cost
-//!   is tabulated per step and route, and `L_j(s)` is the least cost of an
-//!   edge into `s` (the step's cost whatever the previous location).
+//!   ([`CostModel::edge_costs`], the AR localiser), every edge's cost is
+//!   bounded per step and route ([`EdgeRows::bounds`]; `f32` dot products
+//!   for AR), and `L_j(s)` is the least bound of an edge into `s` (the
+//!   step's cost whatever the previous location). Exact edge costs are
+//!   computed only for the candidates and walks that need one (memoised).
 //! * `U_i` comes from a forward Viterbi pass over the lower bounds (the
 //!   best walks to the best few end states, re-scored exactly, kept only if
 //!   they are simple paths, so real candidates) together with a small beam
@@ -275,12 +277,13 @@ pub struct BoundedPlan<'a> {
     chain_allow: [Vec<u8>; 3],
     exc_allow: [Vec<bool>; 3],
     /// Every CSR edge's exact cost at a step, for a model whose steps after
-    /// the first cost [`CostModel::edge_cost`] (else `None`): they are
-    /// tabulated per route, and a location's lower bound is the least cost
-    /// of its in-edges.
+    /// the first cost [`CostModel::edge_cost`] (else `None`): for routes
+    /// that fall back to the tree engine.
     edge_rows: Option<Box<dyn EdgeRows + 'a>>,
-    /// Per CSR edge (edge-cost models only): the target's position.
-    edge_to_pos: Vec<u32>,
+    /// Lower bounds of the same edges' costs, for the dense passes
+    /// ([`EdgeRows::bounds`]), over [`EdgeBoundOrder`]'s list.
+    edge_bounds: Option<Box<dyn EdgeRows + 'a>>,
+    bound_order: EdgeBoundOrder,
     fallbacks: AtomicUsize,
     /// Candidates dropped by the bounds (all routes).
     pruned: AtomicUsize,
@@ -370,10 +373,17 @@ impl<'a> BoundedPlan<'a> {
         } else {
             Default::default()
         };
-        let edge_to_pos = edge_to.iter().map(|&v| lay.pos[v as usize]).collect();
         let edge_rows = cost
             .edge_costs()
             .then(|| cost.edge_rows(&edge_from, &edge_to));
+        let bound_order = if cost.edge_costs() {
+            EdgeBoundOrder::new(lay, &edge_from, &edge_to)
+        } else {
+            EdgeBoundOrder::default()
+        };
+        let edge_bounds = cost
+            .edge_costs()
+            .then(|| cost.edge_rows(&bound_order.from, &bound_order.to));
         let counts = sg.path_counts();
         let most = counts.map_or(0, |c| c.paths.iter().copied().max().unwrap_or(0));
         let quirk_counts = (0..=most)
@@ -419,7 +429,8 @@ impl<'a> BoundedPlan<'a> {
             chain_allow,
             exc_allow,
             edge_rows,
-            edge_to_pos,
+            edge_bounds,
+            bound_order,
             fallbacks: AtomicUsize::new(0),
             pruned: AtomicUsize::new(0),
             fail_witness: AtomicUsize::new(0),
@@ -582,26 +593,26 @@ impl<'a> BoundedPlan<'a> {
         self.forward(query, ws)
     }
 
-    /// For an edge-cost model, step `i ≥ 1`: every edge's exact cost into
-    /// `b.exact.edge` and, per position, the least cost of its in-edges (rounded
-    /// down to `f32`, `+∞` without one) as its lower bound, into `b.row_tmp`.
+    /// For an edge-cost model, step `i ≥ 1`: per position, a lower bound of
+    /// the least cost of its in-edges (`+∞` without one), into `b.row_tmp`.
     fn edge_rows(&self, query: Query<'_>, i: usize, b: &mut BoundedWs) {
-        let sg = self.sg;
-        let graph = sg.graph;
-        let n = graph.len();
-        let ne = graph.edge_count();
-        b.exact.edge.resize(query.route.len() * ne, 0.0);
+        let n = self.sg.graph.len();
+        let ord = &self.bound_order;
         let (qp, q) = (query.route[i - 1], query.route[i]);
-        let row = &mut b.row_tmp[..n];
-        row.fill(f32::INFINITY);
-        let ec = &mut b.exact.edge[i * ne..(i + 1) * ne];
-        self.edge_rows
+        let tmp = &mut b.edge_tmp;
+        tmp.resize(ord.from.len(), 0.0);
+        self.edge_bounds
             .as_ref()
-            .expect("an edge-cost model has edge rows")
-            .row(i, qp, q, ec);
-        for (&c, &p) in ec.iter().zip(&self.edge_to_pos) {
+            .expect("an edge-cost model has edge bounds")
+            .bounds(i, qp, q, tmp);
+        let row = &mut b.row_tmp[..n];
+        row.copy_from_slice(&tmp[..n]);
+        for &p in &ord.no_in {
+            row[p as usize] = f32::INFINITY;
+        }
+        for (&p, &c) in ord.extra_to.iter().zip(&tmp[n..]) {
             let p = p as usize;
-            row[p] = row[p].min(down_f32(c));
+            row[p] = row[p].min(c);
         }
     }
 
@@ -618,8 +629,15 @@ impl<'a> BoundedPlan<'a> {
         v: u32,
     ) -> f64 {
         if self.edge() && step > 0 {
-            let ne = self.sg.graph.edge_count();
-            ex.edge[step * ne + self.sg.edge_start[u as usize] as usize + o]
+            let e = self.sg.edge_start[u as usize] as usize + o;
+            let key = ((step as u64) << 32) | e as u64;
+            if let Some(c) = ex.edge.get(key) {
+                return c;
+            }
+            let (qp, q) = (query.route[step - 1], query.route[step]);
+            let c = self.cost.edge_cost(step, qp, q, u, v);
+            ex.edge.insert(key, c);
+            c
         } else {
             costs_exact(&mut ex.memo, self.cost, step, query.route[step], v)
         }
@@ -636,6 +654,7 @@ impl<'a> BoundedPlan<'a> {
         b.u.clear();
         b.walks.reset();
         b.exact.memo.reset();
+        b.exact.edge.reset();
         b.ub_tree.clear();
         b.beam.clear();
         for i in 0..len {
@@ -1290,6 +1309,8 @@ pub(crate) struct BoundedWs {
     lb_units: Vec<f32>,
     /// One row of bounds before quantising.
     row_tmp: Vec<f32>,
+    /// Bounds of an edge-cost model's edges at one step.
+    edge_tmp: Vec<f32>,
     /// Per step: the shared row's slot, or [`NONE`] (the row is in `lb`).
     slots: Vec<u32>,
     /// `g_i` rounded up to `f32`, `len × n`.
@@ -1342,13 +1363,59 @@ impl BoundedWs {
     }
 }
 
-/// Exact step costs of one route: a memo by (step, location), and for
-/// edge-cost models the table of every step's edge costs.
+/// Exact step costs of one route: memos by (step, location) and, for
+/// edge-cost models, by (step, CSR edge).
 #[derive(Default)]
 struct ExactCosts {
     memo: StampMap<f64>,
-    /// `len × edges`, by CSR edge index (edge-cost models only).
-    edge: Vec<f64>,
+    edge: StampMap<f64>,
+}
+
+/// An edge-cost model's edges in the order the dense passes bound them:
+/// first one edge into each position, in position order (so that its
+/// bounds are the row), then the positions' other in-edges.
+#[derive(Default)]
+struct EdgeBoundOrder {
+    /// Source and target locations (a position without in-edges gets a
+    /// stand-in, its bound then overwritten with `+∞`).
+    from: Vec<u32>,
+    to: Vec<u32>,
+    /// Positions without in-edges.
+    no_in: Vec<u32>,
+    /// The target position of each edge after the first `n`.
+    extra_to: Vec<u32>,
+}
+
+impl EdgeBoundOrder {
+    fn new(lay: &Layout, from: &[u32], to: &[u32]) -> EdgeBoundOrder {
+        let n = lay.node.len();
+        let mut first = vec![NONE; n];
+        let mut ord = EdgeBoundOrder::default();
+        let mut extra_from = Vec::new();
+        for (e, (&u, &v)) in from.iter().zip(to).enumerate() {
+            let p = lay.pos[v as usize] as usize;
+            if first[p] == NONE {
+                first[p] = e as u32;
+            } else {
+                extra_from.push(u);
+                ord.extra_to.push(p as u32);
+            }
+        }
+        for (p, &e) in first.iter().enumerate() {
+            let v = lay.node[p];
+            if e == NONE {
+                ord.no_in.push(p as u32);
+                ord.from.push(v);
+            } else {
+                ord.from.push(from[e as usize]);
+            }
+            ord.to.push(v);
+        }
+        ord.from.extend(extra_from);
+        ord.to
+            .extend(ord.extra_to.iter().map(|&p| lay.node[p as usize]));
+        ord
+    }
 }
 
 /// A small open-addressing map from `u64` keys, cleared in O(1) by a

@@ -157,6 +157,17 @@ pub trait EdgeRows: Sync {
     /// [`CostModel::edge_cost`] of every edge of the list at step `step ≥ 1`
     /// (query locations `q_prev → q`) into `out`, bit for bit.
     fn row(&self, step: usize, q_prev: u32, q: u32, out: &mut [f64]);
+
+    /// Lower bounds of the same costs into `out` (for the bounded engine's
+    /// dense passes, which need no exact cost). The default rounds the
+    /// exact row down to `f32`; a model may compute them more cheaply.
+    fn bounds(&self, step: usize, q_prev: u32, q: u32, out: &mut [f32]) {
+        let mut exact = vec![0.0; out.len()];
+        self.row(step, q_prev, q, &mut exact);
+        for (o, &c) in out.iter_mut().zip(&exact) {
+            *o = down_f32(c);
+        }
+    }
 }
 
 /// The default [`EdgeRows`]: [`CostModel::edge_cost_row`] over the list.

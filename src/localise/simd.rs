@@ -87,21 +87,8 @@ impl RowBounds for EuclidRows<'_> {
     fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
         let x = self.image.row(q as usize);
         let nx = x.iter().map(|&a| f64::from(a) * f64::from(a)).sum::<f64>() as f32;
-        if x.len() > 64 {
-            // The margin above is proven for up to 64 dimensions.
-            let d = x.len() as f32;
-            euclid(
-                x,
-                nx,
-                &self.tmap,
-                &self.norms,
-                self.n,
-                out,
-                1e-5 * d / 64.0 + 1e-5,
-            );
-        } else {
-            euclid(x, nx, &self.tmap, &self.norms, self.n, out, 1e-5);
-        }
+        let map = (&self.tmap[..], &self.norms[..]);
+        euclid(x, nx, map, self.n, out, (margin(x.len()), true));
     }
 
     fn step_free(&self) -> bool {
@@ -109,17 +96,40 @@ impl RowBounds for EuclidRows<'_> {
     }
 }
 
-dispatch!(euclid, euclid_avx2, euclid_body, (x: &[f32], nx: f32, tmap: &[f32], norms: &[f32], n: usize, out: &mut [f32], rel: f32));
+/// The relative margin of [`euclid`] for `dim` dimensions (proven above
+/// for up to 64).
+pub(crate) fn margin(dim: usize) -> f32 {
+    if dim > 64 {
+        1e-5 * dim as f32 / 64.0 + 1e-5
+    } else {
+        1e-5
+    }
+}
+
+dispatch!(euclid_rows, euclid_avx2, euclid_body, (x: &[f32], nx: f32, map: (&[f32], &[f32]), n: usize, out: &mut [f32], bound: (f32, bool)));
+
+/// Lower bounds of the Euclidean distances (`root`) or squared distances
+/// from `x` (squared norm `nx`) to the `n` columns of `tmap` (dimension-major;
+/// squared norms `norms`), with relative margin `rel` ([`margin`]).
+pub(crate) fn euclid(
+    x: &[f32],
+    nx: f32,
+    map: (&[f32], &[f32]),
+    n: usize,
+    out: &mut [f32],
+    (rel, root): (f32, bool),
+) {
+    euclid_rows(x, nx, map, n, out, (rel, root));
+}
 
 #[inline(always)]
 fn euclid_body(
     x: &[f32],
     nx: f32,
-    tmap: &[f32],
-    norms: &[f32],
+    (tmap, norms): (&[f32], &[f32]),
     n: usize,
     out: &mut [f32],
-    rel: f32,
+    (rel, root): (f32, bool),
 ) {
     let out = &mut out[..n];
     out.fill(0.0);
@@ -141,11 +151,20 @@ fn euclid_body(
         }
         d += 1;
     }
-    for (o, &ny) in out.iter_mut().zip(&norms[..n]) {
-        let s = nx + ny;
-        let t = s - 2.0 * *o - rel * s;
-        let t = if t > 0.0 { t } else { 0.0 };
-        *o = t.sqrt() * (1.0 - 1e-6);
+    // Two loops, so that each vectorises.
+    if root {
+        for (o, &ny) in out.iter_mut().zip(&norms[..n]) {
+            let s = nx + ny;
+            let t = s - 2.0 * *o - rel * s;
+            let t = if t > 0.0 { t } else { 0.0 };
+            *o = t.sqrt() * (1.0 - 1e-6);
+        }
+    } else {
+        for (o, &ny) in out.iter_mut().zip(&norms[..n]) {
+            let s = nx + ny;
+            let t = s - 2.0 * *o - rel * s;
+            *o = if t > 0.0 { t * (1.0 - 1e-6) } else { 0.0 };
+        }
     }
 }
 

@@ -37,7 +37,7 @@
 
 use super::golden::FeaturePair;
 use super::search::{CostModel, EdgeRows};
-use super::simd::dispatch;
+use super::simd::{self, dispatch};
 
 /// Relative ridge added to the diagonal of every estimated matrix, so that
 /// few or degenerate pseudo-matches still give a well-posed model.
@@ -330,6 +330,10 @@ struct VarEdgeRows<'a> {
     /// Per block of [`EDGE_BLOCK`] edges, dimension-major within the block
     /// (zero past the last edge).
     map_side: Vec<f64>,
+    /// The map sides again in `f32`, dimension-major over all edges, and
+    /// their squared norms: for lower bounds ([`EdgeRows::bounds`]).
+    map_side32: Vec<f32>,
+    norms32: Vec<f32>,
 }
 
 /// Edges per block of [`VarEdgeRows`].
@@ -340,20 +344,30 @@ impl<'a> VarEdgeRows<'a> {
         let d = var.dim;
         let edges = from.len();
         let mut map_side = vec![0.0; edges.div_ceil(EDGE_BLOCK) * EDGE_BLOCK * d];
+        let mut map_side32 = vec![0f32; edges * d];
+        let mut norms32 = vec![0f32; edges];
         for (e, (&u, &v)) in from.iter().zip(to).enumerate() {
             let (mn, mp) = (
                 VarCost::row(&var.m_now, v, d),
                 VarCost::row(&var.m_prev, u, d),
             );
             let (b, j) = (e / EDGE_BLOCK, e % EDGE_BLOCK);
+            let mut norm = 0.0;
             for k in 0..d {
-                map_side[(b * d + k) * EDGE_BLOCK + j] = mn[k] - mp[k];
+                let m = mn[k] - mp[k];
+                map_side[(b * d + k) * EDGE_BLOCK + j] = m;
+                let m32 = m as f32;
+                map_side32[k * edges + e] = m32;
+                norm += f64::from(m32) * f64::from(m32);
             }
+            norms32[e] = norm as f32;
         }
         VarEdgeRows {
             var,
             edges,
             map_side,
+            map_side32,
+            norms32,
         }
     }
 }
@@ -367,6 +381,26 @@ impl EdgeRows for VarEdgeRows<'_> {
         );
         let change: Vec<f64> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
         var_edge_row(&change, &self.map_side, &mut out[..self.edges]);
+    }
+
+    /// The innovation's squared norm `|c − m_e|²` bounded in `f32` from dot
+    /// products, as [`simd::euclid`] bounds distances. Rounding `c` and
+    /// `m_e` from `f64` to `f32` moves the squared distance by at most about
+    /// `2.4·10⁻⁷ (|c|² + |m_e|²)`, well inside its margin of `10⁻⁵` of that
+    /// sum, so the bound holds for the exact `f64` cost.
+    fn bounds(&self, _step: usize, q_prev: u32, q: u32, out: &mut [f32]) {
+        let d = self.var.dim;
+        let (qn, qp) = (
+            VarCost::row(&self.var.q_now, q, d),
+            VarCost::row(&self.var.q_prev, q_prev, d),
+        );
+        let change: Vec<f32> = qn.iter().zip(qp).map(|(a, b)| (a - b) as f32).collect();
+        let nx = change
+            .iter()
+            .map(|&x| f64::from(x) * f64::from(x))
+            .sum::<f64>() as f32;
+        let map = (&self.map_side32[..], &self.norms32[..]);
+        simd::euclid(&change, nx, map, self.edges, out, (simd::margin(d), false));
     }
 }
 
