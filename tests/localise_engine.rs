@@ -383,4 +383,16 @@ fn ar_calibration_recovers_the_var_model() {
             );
         }
     }
+    // So do the first step's.
+    let order: Vec<u32> = (0..500).rev().collect();
+    let mut low = vec![0f32; order.len()];
+    var.bounds(&order).row(0, 42, &mut low);
+    for (&l, &v) in low.iter().zip(&order) {
+        let (l, c) = (f64::from(l), var.cost(0, 42, v));
+        assert!(l <= c, "location {v}: bound {l} above the cost {c}");
+        assert!(
+            l >= 0.999 * c - 1e-3,
+            "location {v}: bound {l} far below the cost {c}"
+        );
+    }
 }

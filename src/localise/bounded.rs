@@ -76,6 +76,7 @@
 //! `p → p+1` in a chain numbering of the locations ([`Layout`]): the passes
 //! are shifted vector operations plus a short list of other edges.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering as AtOrd};
 
 use rayon::prelude::*;
@@ -97,10 +98,20 @@ const ROW_CACHE_BYTES: usize = 512 << 20;
 struct RowCache {
     /// Query location → slot, or [`NONE`].
     slot_of: Vec<u32>,
+    /// For an edge-cost model: consecutive query locations (`q_prev << 32 |
+    /// q`) → slot.
+    pair_slot: HashMap<u64, u32>,
     /// `slots × n`, by position, quantised ([`super::qrow`]).
     rows: Vec<u16>,
     /// Per slot: the unit of its row.
     units: Vec<f32>,
+}
+
+/// A row to share: of a query location, or (edge-cost models) of a pair of
+/// consecutive ones.
+enum RowJob {
+    Node(u32),
+    Pair(u32, u32),
 }
 
 /// A route's quantised lower-bound rows: each step's row is the route's own
@@ -447,48 +458,83 @@ impl<'a> BoundedPlan<'a> {
         })
     }
     /// Computes once the lower-bound rows of the query locations of
-    /// `routes`, for all of them to share. Done only where the rows do not
-    /// depend on the step, locations repeat (each row is used 1.5 times or
-    /// more) and the rows fit in [`ROW_CACHE_BYTES`]; otherwise each route
-    /// computes its own, as before. Results are the same either way.
+    /// `routes` (and, for an edge-cost model, of their consecutive pairs),
+    /// for all of them to share. Done only where the rows do not depend on
+    /// the step, queries repeat (each row is used 1.5 times or more) and the
+    /// rows fit in [`ROW_CACHE_BYTES`]; otherwise each route computes its
+    /// own, as before. Results are the same either way.
     pub fn share_rows(mut self, routes: &[Vec<u32>]) -> Self {
         let n = self.sg.graph.len();
-        if !self.rows.step_free() || n == 0 {
+        let nodes = self.rows.step_free();
+        let pairs = self.edge_bounds.as_ref().is_some_and(|e| e.step_free());
+        if !(nodes || pairs) || n == 0 {
             return self;
         }
-        // An edge-cost model uses rows at step 0 only.
-        let steps = if self.edge() { 1 } else { usize::MAX };
-        let (mut slot_of, mut queries, mut total) = (Vec::new(), Vec::new(), 0usize);
-        for &q in routes.iter().flat_map(|r| r.iter().take(steps)) {
-            total += 1;
-            let q = q as usize;
-            if q >= slot_of.len() {
-                slot_of.resize(q + 1, NONE);
-            }
-            if slot_of[q] == NONE {
-                slot_of[q] = queries.len() as u32;
-                queries.push(q as u32);
+        let (mut slot_of, mut pair_slot) = (Vec::new(), HashMap::new());
+        let (mut jobs, mut total) = (Vec::new(), 0usize);
+        for r in routes {
+            for (i, &q) in r.iter().enumerate() {
+                if self.edge() && i > 0 {
+                    // An edge-cost model's steps after the first.
+                    if pairs {
+                        total += 1;
+                        let key = (u64::from(r[i - 1]) << 32) | u64::from(q);
+                        pair_slot.entry(key).or_insert_with(|| {
+                            jobs.push(RowJob::Pair(r[i - 1], q));
+                            jobs.len() as u32 - 1
+                        });
+                    }
+                } else if nodes {
+                    total += 1;
+                    let q = q as usize;
+                    if q >= slot_of.len() {
+                        slot_of.resize(q + 1, NONE);
+                    }
+                    if slot_of[q] == NONE {
+                        slot_of[q] = jobs.len() as u32;
+                        jobs.push(RowJob::Node(q as u32));
+                    }
+                }
             }
         }
-        if queries.len().saturating_mul(n * 4) > ROW_CACHE_BYTES || 3 * queries.len() > 2 * total {
+        if jobs.len().saturating_mul(n * 4) > ROW_CACHE_BYTES || 3 * jobs.len() > 2 * total {
             return self;
         }
-        let mut rows = vec![0u16; queries.len() * n];
-        let mut units = vec![0f32; queries.len()];
+        let mut rows = vec![0u16; jobs.len() * n];
+        let mut units = vec![0f32; jobs.len()];
         rows.par_chunks_mut(n)
             .zip(&mut units)
-            .zip(&queries)
-            .for_each_init(Vec::new, |tmp, ((out, unit), &q)| {
-                tmp.resize(n, 0.0);
-                self.rows.row(0, q, tmp);
-                *unit = quantise(tmp, out);
-            });
+            .zip(&jobs)
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(tmp, etmp), ((out, unit), job)| {
+                    tmp.resize(n, 0.0);
+                    match *job {
+                        RowJob::Node(q) => self.rows.row(0, q, tmp),
+                        RowJob::Pair(qp, q) => self.edge_bound_row(1, (qp, q), etmp, tmp),
+                    }
+                    *unit = quantise(tmp, out);
+                },
+            );
         self.cache = Some(RowCache {
             slot_of,
+            pair_slot,
             rows,
             units,
         });
         self
+    }
+
+    /// The shared row of step `i` of `route`, if any.
+    fn shared_slot(&self, route: &[u32], i: usize) -> Option<u32> {
+        let c = self.cache.as_ref()?;
+        let s = if self.edge() && i > 0 {
+            let key = (u64::from(route[i - 1]) << 32) | u64::from(route[i]);
+            c.pair_slot.get(&key).copied()?
+        } else {
+            c.slot_of.get(route[i] as usize).copied()?
+        };
+        (s != NONE).then_some(s)
     }
 
     /// The rows of the route whose per-step slots are `slots`.
@@ -561,18 +607,14 @@ impl<'a> BoundedPlan<'a> {
         b.prepare(n, len);
         b.slots.clear();
         for (i, &q) in query.route.iter().enumerate() {
-            let shared = self
-                .cache
-                .as_ref()
-                .and_then(|c| c.slot_of.get(q as usize).copied())
-                .filter(|&s| s != NONE && !(self.edge() && i > 0));
-            if let Some(s) = shared {
+            if let Some(s) = self.shared_slot(query.route, i) {
                 b.slots.push(s);
                 continue;
             }
             b.row_tmp.resize(n, 0.0);
             if self.edge() && i > 0 {
-                self.edge_rows(query, i, b);
+                let pair = (query.route[i - 1], q);
+                self.edge_bound_row(i, pair, &mut b.edge_tmp, &mut b.row_tmp);
             } else {
                 self.rows.row(i, q, &mut b.row_tmp);
             }
@@ -593,19 +635,18 @@ impl<'a> BoundedPlan<'a> {
         self.forward(query, ws)
     }
 
-    /// For an edge-cost model, step `i ≥ 1`: per position, a lower bound of
-    /// the least cost of its in-edges (`+∞` without one), into `b.row_tmp`.
-    fn edge_rows(&self, query: Query<'_>, i: usize, b: &mut BoundedWs) {
+    /// For an edge-cost model, step `i ≥ 1` from `qp` to `q`: per position,
+    /// a lower bound of the least cost of its in-edges (`+∞` without one),
+    /// into `row` (`tmp`: scratch).
+    fn edge_bound_row(&self, i: usize, (qp, q): (u32, u32), tmp: &mut Vec<f32>, row: &mut [f32]) {
         let n = self.sg.graph.len();
         let ord = &self.bound_order;
-        let (qp, q) = (query.route[i - 1], query.route[i]);
-        let tmp = &mut b.edge_tmp;
         tmp.resize(ord.from.len(), 0.0);
         self.edge_bounds
             .as_ref()
             .expect("an edge-cost model has edge bounds")
             .bounds(i, qp, q, tmp);
-        let row = &mut b.row_tmp[..n];
+        let row = &mut row[..n];
         row.copy_from_slice(&tmp[..n]);
         for &p in &ord.no_in {
             row[p as usize] = f32::INFINITY;

@@ -110,8 +110,8 @@ pub trait CostModel: Sync {
 
     /// Whether a step's cost depends on the previous location too; then
     /// steps after the first cost [`CostModel::edge_cost`] (memoised per
-    /// step and edge by the tree engine, tabulated per step by the bounded
-    /// engine).
+    /// step and edge, or taken a whole row at a time where a step reaches
+    /// many edges; the bounded engine bounds them, [`EdgeRows::bounds`]).
     fn edge_costs(&self) -> bool {
         false
     }
@@ -167,6 +167,13 @@ pub trait EdgeRows: Sync {
         for (o, &c) in out.iter_mut().zip(&exact) {
             *o = down_f32(c);
         }
+    }
+
+    /// Whether [`EdgeRows::row`] and [`EdgeRows::bounds`] ignore `step` (a
+    /// pair of query locations then has the same costs at every step, so an
+    /// evaluation can share their bounds between routes).
+    fn step_free(&self) -> bool {
+        false
     }
 }
 

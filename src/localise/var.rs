@@ -36,7 +36,7 @@
 //! edge's cost ([`VarEdgeRows`]) compute it once per edge.
 
 use super::golden::FeaturePair;
-use super::search::{CostModel, EdgeRows};
+use super::search::{CostModel, EdgeRows, RowBounds};
 use super::simd::{self, dispatch};
 
 /// Relative ridge added to the diagonal of every estimated matrix, so that
@@ -317,6 +317,71 @@ impl CostModel for VarCost {
     fn edge_rows<'s>(&'s self, from: &[u32], to: &[u32]) -> Box<dyn EdgeRows + 's> {
         Box::new(VarEdgeRows::new(self, from, to))
     }
+
+    fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
+        let d = self.dim;
+        let map = Columns32::new(d, order.len(), |p, out| {
+            out.copy_from_slice(Self::row(&self.m_first, order[p], d));
+        });
+        Box::new(VarFirstRows { var: self, map })
+    }
+}
+
+/// Vectors (`f64`) stored in `f32`, dimension-major, with their squared
+/// norms: the map side of [`simd::euclid`]'s bounds of squared distances.
+/// Rounding both sides from `f64` to `f32` moves a squared distance by at
+/// most about `2.4·10⁻⁷ (|x|² + |y|²)`, well inside that bound's margin of
+/// `10⁻⁵` of the sum, so the bounds hold for the exact `f64` costs.
+struct Columns32 {
+    n: usize,
+    tmap: Vec<f32>,
+    norms: Vec<f32>,
+}
+
+impl Columns32 {
+    /// `n` vectors of dimension `d`; `vector(p, out)` writes the `p`-th.
+    fn new(d: usize, n: usize, mut vector: impl FnMut(usize, &mut [f64])) -> Self {
+        let mut tmap = vec![0f32; d * n];
+        let mut norms = vec![0f32; n];
+        let mut v = vec![0.0; d];
+        for (p, norm) in norms.iter_mut().enumerate() {
+            vector(p, &mut v);
+            let mut sq = 0.0;
+            for (k, &m) in v.iter().enumerate() {
+                let m32 = m as f32;
+                tmap[k * n + p] = m32;
+                sq += f64::from(m32) * f64::from(m32);
+            }
+            *norm = sq as f32;
+        }
+        Columns32 { n, tmap, norms }
+    }
+
+    /// Lower bounds of `|x − y_p|²` for every vector `y_p`, into `out`.
+    fn bounds(&self, x: impl Iterator<Item = f64>, out: &mut [f32]) {
+        let x: Vec<f32> = x.map(|a| a as f32).collect();
+        let nx = x.iter().map(|&a| f64::from(a) * f64::from(a)).sum::<f64>() as f32;
+        let map = (&self.tmap[..], &self.norms[..]);
+        simd::euclid(&x, nx, map, self.n, out, (simd::margin(x.len()), false));
+    }
+}
+
+/// Lower bounds of [`VarCost`]'s first-step costs `|V q − V m|²`.
+struct VarFirstRows<'a> {
+    var: &'a VarCost,
+    /// `V m` by position.
+    map: Columns32,
+}
+
+impl RowBounds for VarFirstRows<'_> {
+    fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
+        let x = VarCost::row(&self.var.q_first, q, self.var.dim);
+        self.map.bounds(x.iter().copied(), out);
+    }
+
+    fn step_free(&self) -> bool {
+        true
+    }
 }
 
 /// [`VarCost`]'s edge costs over a fixed edge list: the map side of each
@@ -330,10 +395,8 @@ struct VarEdgeRows<'a> {
     /// Per block of [`EDGE_BLOCK`] edges, dimension-major within the block
     /// (zero past the last edge).
     map_side: Vec<f64>,
-    /// The map sides again in `f32`, dimension-major over all edges, and
-    /// their squared norms: for lower bounds ([`EdgeRows::bounds`]).
-    map_side32: Vec<f32>,
-    norms32: Vec<f32>,
+    /// The map sides again, for lower bounds ([`EdgeRows::bounds`]).
+    bound_side: Columns32,
 }
 
 /// Edges per block of [`VarEdgeRows`].
@@ -344,30 +407,26 @@ impl<'a> VarEdgeRows<'a> {
         let d = var.dim;
         let edges = from.len();
         let mut map_side = vec![0.0; edges.div_ceil(EDGE_BLOCK) * EDGE_BLOCK * d];
-        let mut map_side32 = vec![0f32; edges * d];
-        let mut norms32 = vec![0f32; edges];
         for (e, (&u, &v)) in from.iter().zip(to).enumerate() {
             let (mn, mp) = (
                 VarCost::row(&var.m_now, v, d),
                 VarCost::row(&var.m_prev, u, d),
             );
             let (b, j) = (e / EDGE_BLOCK, e % EDGE_BLOCK);
-            let mut norm = 0.0;
             for k in 0..d {
-                let m = mn[k] - mp[k];
-                map_side[(b * d + k) * EDGE_BLOCK + j] = m;
-                let m32 = m as f32;
-                map_side32[k * edges + e] = m32;
-                norm += f64::from(m32) * f64::from(m32);
+                map_side[(b * d + k) * EDGE_BLOCK + j] = mn[k] - mp[k];
             }
-            norms32[e] = norm as f32;
         }
+        let bound_side = Columns32::new(d, edges, |e, out| {
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = map_side[((e / EDGE_BLOCK) * d + k) * EDGE_BLOCK + e % EDGE_BLOCK];
+            }
+        });
         VarEdgeRows {
             var,
             edges,
             map_side,
-            map_side32,
-            norms32,
+            bound_side,
         }
     }
 }
@@ -383,24 +442,19 @@ impl EdgeRows for VarEdgeRows<'_> {
         var_edge_row(&change, &self.map_side, &mut out[..self.edges]);
     }
 
-    /// The innovation's squared norm `|c − m_e|²` bounded in `f32` from dot
-    /// products, as [`simd::euclid`] bounds distances. Rounding `c` and
-    /// `m_e` from `f64` to `f32` moves the squared distance by at most about
-    /// `2.4·10⁻⁷ (|c|² + |m_e|²)`, well inside its margin of `10⁻⁵` of that
-    /// sum, so the bound holds for the exact `f64` cost.
+    /// The innovation's squared norm `|c − m_e|²`, bounded ([`Columns32`]).
     fn bounds(&self, _step: usize, q_prev: u32, q: u32, out: &mut [f32]) {
         let d = self.var.dim;
         let (qn, qp) = (
             VarCost::row(&self.var.q_now, q, d),
             VarCost::row(&self.var.q_prev, q_prev, d),
         );
-        let change: Vec<f32> = qn.iter().zip(qp).map(|(a, b)| (a - b) as f32).collect();
-        let nx = change
-            .iter()
-            .map(|&x| f64::from(x) * f64::from(x))
-            .sum::<f64>() as f32;
-        let map = (&self.map_side32[..], &self.norms32[..]);
-        simd::euclid(&change, nx, map, self.edges, out, (simd::margin(d), false));
+        self.bound_side
+            .bounds(qn.iter().zip(qp).map(|(a, b)| a - b), out);
+    }
+
+    fn step_free(&self) -> bool {
+        true
     }
 }
 
