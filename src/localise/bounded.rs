@@ -98,8 +98,8 @@ const ROW_CACHE_BYTES: usize = 512 << 20;
 struct RowCache {
     /// Query location → slot, or [`NONE`].
     slot_of: Vec<u32>,
-    /// For an edge-cost model: consecutive query locations (`q_prev << 32 |
-    /// q`) → slot.
+    /// For an edge-cost model: consecutive query locations
+    /// (`key2(q_prev, q)`) → slot.
     pair_slot: HashMap<u64, u32>,
     /// `slots × n`, by position, quantised ([`super::qrow`]).
     rows: Vec<u16>,
@@ -478,7 +478,7 @@ impl<'a> BoundedPlan<'a> {
                     // An edge-cost model's steps after the first.
                     if pairs {
                         total += 1;
-                        let key = (u64::from(r[i - 1]) << 32) | u64::from(q);
+                        let key = key2(r[i - 1], q);
                         pair_slot.entry(key).or_insert_with(|| {
                             jobs.push(RowJob::Pair(r[i - 1], q));
                             jobs.len() as u32 - 1
@@ -529,7 +529,7 @@ impl<'a> BoundedPlan<'a> {
     fn shared_slot(&self, route: &[u32], i: usize) -> Option<u32> {
         let c = self.cache.as_ref()?;
         let s = if self.edge() && i > 0 {
-            let key = (u64::from(route[i - 1]) << 32) | u64::from(route[i]);
+            let key = key2(route[i - 1], route[i]);
             c.pair_slot.get(&key).copied()?
         } else {
             c.slot_of.get(route[i] as usize).copied()?
@@ -671,7 +671,7 @@ impl<'a> BoundedPlan<'a> {
     ) -> f64 {
         if self.edge() && step > 0 {
             let e = self.sg.edge_start[u as usize] as usize + o;
-            let key = ((step as u64) << 32) | e as u64;
+            let key = key2(step as u32, e as u32);
             if let Some(c) = ex.edge.get(key) {
                 return c;
             }
@@ -744,7 +744,7 @@ impl<'a> BoundedPlan<'a> {
     /// bound tree (exactly scored), or [`NONE`] when it is not a simple path
     /// (memoised).
     fn walk(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, i: usize, p: u32) -> u32 {
-        let key = ((i as u64) << 32) | u64::from(p);
+        let key = key2(i as u32, p);
         if let Some(w) = b.walks.get(key) {
             return w;
         }
@@ -1304,7 +1304,7 @@ fn costs_exact(
     q: u32,
     v: u32,
 ) -> f64 {
-    let key = ((step as u64) << 32) | u64::from(v);
+    let key = key2(step as u32, v);
     if let Some(c) = memo.get(key) {
         return c;
     }
@@ -1457,6 +1457,13 @@ impl EdgeBoundOrder {
             .extend(ord.extra_to.iter().map(|&p| lay.node[p as usize]));
         ord
     }
+}
+
+/// A [`StampMap`] or pair-row key from two numbers (a step and a
+/// location or edge, or two query locations).
+#[inline]
+fn key2(hi: u32, lo: u32) -> u64 {
+    (u64::from(hi) << 32) | u64::from(lo)
 }
 
 /// A small open-addressing map from `u64` keys, cleared in O(1) by a

@@ -407,19 +407,16 @@ impl<'a> VarEdgeRows<'a> {
         let d = var.dim;
         let edges = from.len();
         let mut map_side = vec![0.0; edges.div_ceil(EDGE_BLOCK) * EDGE_BLOCK * d];
-        for (e, (&u, &v)) in from.iter().zip(to).enumerate() {
+        // Each edge's map side, once: into its block, and for the bounds.
+        let bound_side = Columns32::new(d, edges, |e, out| {
             let (mn, mp) = (
-                VarCost::row(&var.m_now, v, d),
-                VarCost::row(&var.m_prev, u, d),
+                VarCost::row(&var.m_now, to[e], d),
+                VarCost::row(&var.m_prev, from[e], d),
             );
             let (b, j) = (e / EDGE_BLOCK, e % EDGE_BLOCK);
             for k in 0..d {
-                map_side[(b * d + k) * EDGE_BLOCK + j] = mn[k] - mp[k];
-            }
-        }
-        let bound_side = Columns32::new(d, edges, |e, out| {
-            for (k, o) in out.iter_mut().enumerate() {
-                *o = map_side[((e / EDGE_BLOCK) * d + k) * EDGE_BLOCK + e % EDGE_BLOCK];
+                out[k] = mn[k] - mp[k];
+                map_side[(b * d + k) * EDGE_BLOCK + j] = out[k];
             }
         });
         VarEdgeRows {
