@@ -835,6 +835,11 @@ impl<'a> BoundedPlan<'a> {
         let mut dmax: Option<usize> = None;
         let note =
             |d: &mut Option<usize>, r: u16| *d = Some(d.map_or(r as usize, |x| x.max(r as usize)));
+        // The most any candidate pruned at the current step scores (a lower
+        // bound of it), over those whose parents are certain. Each of them is
+        // a candidate of the full search at this step: its ancestors are ours
+        // and certain, so no drop of the floor quirk took them.
+        let mut wit = f64::NEG_INFINITY;
         // Step 0: the roots that pass.
         let q0 = query.route[0];
         for p in 0..n {
@@ -843,6 +848,7 @@ impl<'a> BoundedPlan<'a> {
             let l = f64::from(row0.at(p));
             if l > gp {
                 note(&mut dmax, reach[p]);
+                wit = wit.max(l);
                 continue;
             }
             let c = if exact_rows {
@@ -854,6 +860,7 @@ impl<'a> BoundedPlan<'a> {
                 cur.push(tree.push(v, NONE, c, 0));
             } else {
                 note(&mut dmax, reach[p]);
+                wit = wit.max(c);
             }
         }
         witnesses.reset();
@@ -902,10 +909,12 @@ impl<'a> BoundedPlan<'a> {
                     // kept candidate shows this drop takes none of ours.
                     let worst_score = tree.score[worst as usize];
                     let certified = !complete
-                        && (witnesses.fixed_worse_than(&wcx, i, worst_score) >= drops.len() || {
-                            witnesses.ensure(&wcx, i);
-                            witnesses.worse_than(worst_score) >= drops.len()
-                        });
+                        && (wit > worst_score
+                            || witnesses.fixed_worse_than(&wcx, i, worst_score) >= drops.len()
+                            || {
+                                witnesses.ensure(&wcx, i);
+                                witnesses.worse_than(worst_score) >= drops.len()
+                            });
                     if !certified {
                         unc[worst as usize] = true;
                     }
@@ -935,10 +944,12 @@ impl<'a> BoundedPlan<'a> {
             let (gi, li, oki) = (&g[m * n..(m + 1) * n], rows.get(m), &reach[m * n..]);
             next.clear();
             witnesses.step(&wcx, m);
+            wit = f64::NEG_INFINITY;
             for &c in cur.iter() {
                 let ci = c as usize;
                 let v = tree.loc[ci];
                 let base = tree.score[ci];
+                let certain = !unc[ci];
                 for (o, &s) in graph.successors(v).iter().enumerate() {
                     let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
                         continue;
@@ -949,6 +960,9 @@ impl<'a> BoundedPlan<'a> {
                     if lower > gp {
                         note(&mut dmax, oki[p2]);
                         dropped += 1;
+                        if certain {
+                            wit = wit.max(lower);
+                        }
                         continue;
                     }
                     let d = if exact_rows {
@@ -962,6 +976,9 @@ impl<'a> BoundedPlan<'a> {
                     } else {
                         note(&mut dmax, oki[p2]);
                         dropped += 1;
+                        if certain {
+                            wit = wit.max(sc);
+                        }
                     }
                 }
             }
