@@ -56,8 +56,12 @@
 //!   triggers first at 21 locations, n = 13 339); with the hard constraint
 //!   only a walk count bounds `n` (at or below `cull_above` the quirk cannot
 //!   fire);
-//! * otherwise *witnesses* show that the quirk drops none of ours: a few
-//!   genuine candidates of the full search from distinct roots. A drop can
+//! * otherwise *witnesses* show that the quirk drops none of ours. The
+//!   first kind is a candidate pruned at this very step from a kept,
+//!   certain parent: all its ancestors are ours and certain, so it is in
+//!   the full search, and one scoring above every certain kept candidate
+//!   shows that the drop (of the worst) takes none of them. Failing that, a
+//!   few genuine candidates of the full search from distinct roots. A drop can
 //!   take at most one of these lineages, so more of them scoring above
 //!   every kept candidate than drops so far is proof. Without the hard
 //!   turn constraint the plan's [`FixedLineages`] (fixed paths, scored by
