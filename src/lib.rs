@@ -14,6 +14,10 @@
 //! Shared foundations: [`projection`] (the metric frame), [`geometry`], [`store`] (atomic
 //! writes, checksums), [`pipeline`] (the TOML pipeline files), [`progress`].
 
+// The module docs are a map of the code and link the private items they
+// describe; `make doc` builds them with those items.
+#![allow(rustdoc::private_intra_doc_links)]
+
 pub mod cli;
 pub mod eval;
 pub mod geometry;

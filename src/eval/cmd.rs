@@ -32,7 +32,7 @@ pub struct EvalArgs {
     pub out: Option<PathBuf>,
     /// Also evaluate the soft turn constraint (T = 30°): a differing turn
     /// bit adds this penalty (in step-cost units) instead of dropping the
-    /// candidate; the rows are named es_s1_softturns30p<P>_keep100.
+    /// candidate; the rows are named es_s1_softturns30p{P}_keep100.
     #[arg(long)]
     pub turn_penalty: Option<f64>,
     /// With --pipeline: evaluate even when an area's results are up to
@@ -50,7 +50,7 @@ pub enum EvalPart {
         /// A folder in the golden layout.
         #[arg(long)]
         golden: PathBuf,
-        /// The scale: s1 or s2 (reads es_<scale>_{image,map}.npy).
+        /// The scale: s1 or s2 (reads es_{scale}_{image,map}.npy).
         #[arg(long, default_value = "s1")]
         scale: String,
         /// Output directory.

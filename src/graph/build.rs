@@ -2,8 +2,8 @@
 //! turn labels, BSD labels and test areas, built from an extract.
 //!
 //! The steps are [`network`](super::network) (chains between junctions),
-//! [`sample`](super::sample) (spacing and successors),
-//! [`labels`](super::labels) (turns, BSD) and [`areas`](super::areas).
+//! [`sample`] (spacing and successors),
+//! [`labels`](super::labels) (turns, BSD) and [`areas`].
 //! Location ids follow chain discovery order, then distance along the chain,
 //! so the same extract and settings give the same ids and bytes.
 

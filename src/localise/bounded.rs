@@ -586,7 +586,7 @@ impl<'a> BoundedPlan<'a> {
         self.pruned.load(AtOrd::Relaxed)
     }
 
-    /// Searches one route: exactly [`search_route`]'s ranks (and, when
+    /// Searches one route: exactly [`search_route`](super::search::search_route)'s ranks (and, when
     /// recorded, top candidates).
     pub fn search_route(&self, query: Query<'_>, ws: &mut Workspace) -> Vec<Rank> {
         if query.route.is_empty() {

@@ -33,10 +33,10 @@ pub struct LocaliseArgs {
     /// A folder in the golden layout (metadata.csv, edges.csv, test_routes.csv, …).
     #[arg(long)]
     pub golden: PathBuf,
-    /// Descriptors: es_s1, es_s2 or bsd_<net> (e.g. bsd_resnet18).
+    /// Descriptors: es_s1, es_s2 or bsd_{net} (e.g. bsd_resnet18).
     #[arg(long, default_value = "es_s1")]
     pub features: String,
-    /// Turn constraint threshold in degrees (reads test_turns_<T>.csv); off if absent.
+    /// Turn constraint threshold in degrees (reads test_turns_{T}.csv); off if absent.
     #[arg(long)]
     pub turns: Option<u32>,
     /// Soft turn constraint: a candidate whose turn bit differs from the

@@ -49,7 +49,7 @@ pub enum AddedBlock {
 pub struct TrunkSpec {
     /// Residual block type.
     pub block: BlockKind,
-    /// Planes of layer1..layer4 (stem width = widths[0]).
+    /// Planes of layer1..layer4 (stem width = `widths[0]`).
     pub widths: [i64; 4],
     /// Blocks in layer1..layer4, after the surgery (layer4 already short one).
     pub blocks: [i64; 4],
