@@ -586,8 +586,9 @@ impl<'a> BoundedPlan<'a> {
         self.pruned.load(AtOrd::Relaxed)
     }
 
-    /// Searches one route: exactly [`search_route`](super::search::search_route)'s ranks (and, when
-    /// recorded, top candidates).
+    /// Searches one route: exactly the ranks of
+    /// [`search_route`](super::search::search_route) (and, when recorded,
+    /// its top candidates).
     pub fn search_route(&self, query: Query<'_>, ws: &mut Workspace) -> Vec<Rank> {
         if query.route.is_empty() {
             ws.tops.clear();
