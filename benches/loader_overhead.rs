@@ -27,9 +27,12 @@
 //! `YAH_BENCH_DEVICE` (default `cpu`).
 
 mod common;
+mod cpu_time;
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+
+use cpu_time::process_cpu_secs;
 
 use yah::train::batch::{Loader, LoaderOptions, make_batch};
 use yah::train::model::ModelSpec;
@@ -49,18 +52,6 @@ fn median(mut v: Vec<f64>) -> f64 {
     } else {
         (v[n / 2 - 1] + v[n / 2]) / 2.0
     }
-}
-
-/// CPU seconds (user + system) this process has used so far.
-fn process_cpu_secs() -> f64 {
-    // SAFETY: getrusage writes into the struct we pass and reads nothing.
-    let ru = unsafe {
-        let mut ru = std::mem::zeroed::<libc::rusage>();
-        libc::getrusage(libc::RUSAGE_SELF, &mut ru);
-        ru
-    };
-    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    secs(ru.ru_utime) + secs(ru.ru_stime)
 }
 
 /// Mean wall seconds and mean process CPU seconds of `reps` calls of `f`.

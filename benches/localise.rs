@@ -5,8 +5,17 @@
 //! configurations, then the VAR(1) localiser (`--method ar`).
 //!
 //! `YAH_BENCH_ENGINES=auto` skips the tree engine runs.
+//!
+//! Under `cargo bench`, each bench also prints the process CPU time per
+//! evaluation (both cores together, over every iteration criterion ran):
+//! on a shared machine other tenants stretch the wall time far more than
+//! that, so compare builds by it.
 
+mod cpu_time;
+
+use std::cell::Cell;
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -84,11 +93,33 @@ fn engines(
     run: &dyn Fn(Engine),
 ) {
     let only_auto = std::env::var("YAH_BENCH_ENGINES").is_ok_and(|v| v == "auto");
+    // `cargo bench` passes `--bench`; `cargo test --all-targets` does not.
+    let measure = std::env::args().any(|a| a == "--bench");
     for (tag, engine) in [("auto", Engine::Auto), ("tree", Engine::Tree)] {
         if only_auto && engine == Engine::Tree {
             continue;
         }
-        g.bench_function(format!("{name}/{tag}"), |b| b.iter(|| run(engine)));
+        // (CPU seconds, evaluations) over every iteration, warm-up included.
+        let cpu = Cell::new((0.0f64, 0u64));
+        g.bench_function(format!("{name}/{tag}"), |b| {
+            b.iter_custom(|iters| {
+                let (t, c) = (Instant::now(), cpu_time::process_cpu_secs());
+                for _ in 0..iters {
+                    run(engine);
+                }
+                let wall: Duration = t.elapsed();
+                let (s, k) = cpu.get();
+                cpu.set((s + cpu_time::process_cpu_secs() - c, k + iters));
+                wall
+            })
+        });
+        let (s, k) = cpu.get();
+        if measure && k > 0 {
+            println!(
+                "localise_500_routes/{name}/{tag}: CPU time {:.1} ms per evaluation (mean of {k})",
+                s * 1e3 / k as f64
+            );
+        }
     }
 }
 
