@@ -7,9 +7,9 @@
 //! `YAH_BENCH_ENGINES=auto` skips the tree engine runs.
 //!
 //! Under `cargo bench`, each bench also prints the process CPU time per
-//! evaluation (both cores together, over every iteration criterion ran):
-//! on a shared machine other tenants stretch the wall time far more than
-//! that, so compare builds by it.
+//! evaluation (both cores together, over every iteration criterion ran).
+//! It leaves out the time a shared machine gives to other processes, though
+//! their cache and memory traffic still slow it; compare builds by both.
 
 mod cpu_time;
 

@@ -1,5 +1,5 @@
-//! Process CPU time, for benches on a shared machine: other tenants' load
-//! stretches wall time far more than the CPU time a run itself uses.
+//! Process CPU time, for benches on a shared machine: unlike wall time it
+//! leaves out the time the machine gives to other processes.
 
 /// CPU seconds (user + system) this process has used so far.
 pub fn process_cpu_secs() -> f64 {
