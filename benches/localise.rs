@@ -15,7 +15,7 @@ mod cpu_time;
 
 use std::cell::Cell;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -107,7 +107,7 @@ fn engines(
                 for _ in 0..iters {
                     run(engine);
                 }
-                let wall: Duration = t.elapsed();
+                let wall = t.elapsed();
                 let (s, k) = cpu.get();
                 cpu.set((s + cpu_time::process_cpu_secs() - c, k + iters));
                 wall
