@@ -96,13 +96,13 @@ pub fn localise_engine(
         .routes
         .par_iter()
         .enumerate()
-        .map_init(Workspace::default, |ws, (r, route)| {
+        .map(|(r, route)| {
             let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
             let q = Query { route, turns: bits };
-            let out = match &plan {
+            let out = with_workspace(|ws| match &plan {
                 Some(p) => p.search_route(q, ws),
                 None => search_route_with(sg, cost, edge_rows.as_deref(), cfg, q, ws),
-            };
+            });
             bar.inc(1);
             out
         })
@@ -123,6 +123,22 @@ pub fn localise_engine(
         top: cfg.top,
         ranks,
     }
+}
+
+/// Runs `f` with this thread's search workspace. Its buffers (about 1.5 MB
+/// for a Union Square route) are kept from route to route and from one
+/// evaluation to the next: rayon starts a job (16 for 500 routes on 2
+/// threads) far more often than a thread, and fresh buffers per job cost
+/// page faults and the bounded engine's per-workspace rows. A call made
+/// while the workspace is in use (nested parallel work) gets a fresh one.
+fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
+    thread_local! {
+        static WORKSPACE: std::cell::RefCell<Workspace> = std::cell::RefCell::default();
+    }
+    WORKSPACE.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut ws) => f(&mut ws),
+        Err(_) => f(&mut Workspace::default()),
+    })
 }
 
 /// An edge-cost model's rows of every edge, prepared once for the tree
