@@ -10,7 +10,7 @@ export YAH_SHARED
 # libgomp's threads spin while they wait by default; when the cores are
 # shared (2 CI cores, a loader, other jobs) the spinning starves the very
 # threads it waits for, and a tiny training step measured 157 ms to 2.6 s
-# (benches/loader_overhead.rs under load) instead of 0.29-0.40 s with
+# (train/benches/loader_overhead.rs under load) instead of 0.29-0.40 s with
 # PASSIVE. Cargo commands get the same default from .cargo/config.toml.
 OMP_WAIT_POLICY ?= PASSIVE
 export OMP_WAIT_POLICY
@@ -33,8 +33,10 @@ data/Helsinki.osm.pbf: scripts/fetch_helsinki.py
 libtorch:
 	$(PYTHON) scripts/fetch_libtorch.py third_party/libtorch
 
+# Both crates: `yah`, and `yah-train` (train/, libtorch), which `yah train`
+# and `yah embed` run from beside the yah binary.
 build: libtorch
-	$(CARGO) build --locked
+	$(CARGO) build --locked --workspace
 
 # A Python venv with pyarrow, used only to cross-check our Parquet files.
 $(VENV)/.ok:
@@ -75,11 +77,11 @@ chromium:
 	  echo "warning: chromium is not installed; the report screenshot test will fail under CI=true"
 
 test: libtorch data/Helsinki.osm.pbf pyenv chromium
-	YAH_PYTHON=$(abspath $(VENV))/bin/python $(CARGO) test --locked --all-targets
-	$(CARGO) test --locked --doc
+	YAH_PYTHON=$(abspath $(VENV))/bin/python $(CARGO) test --locked --workspace --all-targets
+	$(CARGO) test --locked --workspace --doc
 
 bench: libtorch build data/Helsinki.osm.pbf
-	$(CARGO) bench --locked -- --noplot
+	$(CARGO) bench --locked --workspace -- --noplot
 
 # Rewrites the expected tile images in fixtures/tiles/ on purpose, after a
 # deliberate change of the renderer or the styles; review them before committing.
@@ -91,12 +93,12 @@ fmt:
 
 lint:
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --all-targets -- -D warnings
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
 
 # The API docs are a map of the code for contributors: module docs link the
 # private items they describe, so they are built with those items.
 doc:
-	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --lib --document-private-items
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --workspace --lib --document-private-items
 
 clean:
 	rm -rf out report

@@ -1,14 +1,8 @@
-//! Build script:
-//!
-//! * bakes libtorch's directory into the binaries' rpath, so `yah`, the
-//!   tests and the benches run without LD_LIBRARY_PATH. torch-sys
-//!   (`links = "tch"`) exports the directory it linked against as
-//!   `DEP_TCH_LIBTORCH_LIB`; cargo passes it only to crates that depend on
-//!   torch-sys directly, which is why Cargo.toml lists torch-sys;
-//! * sets `YAH_SOURCE_DIGEST`, a digest of the sources and the lock file.
-//!   Stages that reuse earlier outputs when their inputs are unchanged
-//!   (`yah embed`, `yah eval`) count it among the inputs, so a rebuilt yah
-//!   with different code recomputes them rather than trusting old results.
+//! Build script: sets `YAH_SOURCE_DIGEST` (`yah::SOURCE_DIGEST`), a
+//! digest of the sources of both crates (`src`, `train/src`) and the lock
+//! file. Stages that reuse earlier outputs when their inputs are unchanged
+//! (`yah embed`, `yah eval`) count it among the inputs, so a rebuilt yah with
+//! different code recomputes them rather than trusting old results.
 
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
@@ -28,14 +22,12 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 fn main() {
-    println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
-    if let Ok(lib) = std::env::var("DEP_TCH_LIBTORCH_LIB") {
-        println!("cargo:rustc-link-arg=-Wl,-rpath,{lib}");
-    }
     println!("cargo:rerun-if-changed=src");
+    println!("cargo:rerun-if-changed=train/src");
     println!("cargo:rerun-if-changed=Cargo.lock");
     let mut files = vec![PathBuf::from("Cargo.lock")];
     collect(Path::new("src"), &mut files);
+    collect(Path::new("train/src"), &mut files);
     files.sort();
     // `DefaultHasher::new()` has fixed keys: the same sources give the same
     // digest with the same toolchain, which is all a reuse check needs.

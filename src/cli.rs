@@ -1,6 +1,10 @@
 //! The command line: one subcommand per stage. Each stage module owns its
 //! arguments (`<stage>::cmd`); this file only dispatches and sets up logging.
+//! `yah train` and `yah embed` run the `yah-train` binary (the `train/`
+//! crate, which links libtorch) with the same arguments.
 
+use std::ffi::OsString;
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -40,17 +44,46 @@ pub enum Command {
     Tiles(crate::render::cmd::TilesArgs),
     /// Render or import the ground-level panoramas (views-*.parquet), or preview them.
     Views(crate::views::cmd::ViewsArgs),
-    /// Train the image/map embedding (checkpoints, metrics, loss curve).
-    Train(crate::train::cmd::TrainArgs),
-    /// Write 16-D descriptors of every location's tiles and 4-images to Parquet.
-    Embed(crate::train::cmd::EmbedArgs),
+    /// Train the image/map embedding (checkpoints, metrics, loss curve; runs yah-train).
+    #[command(disable_help_flag = true)]
+    Train(Forwarded),
+    /// Write 16-D descriptors of every location's tiles and 4-images to Parquet (runs yah-train).
+    #[command(disable_help_flag = true)]
+    Embed(Forwarded),
+}
+
+/// The arguments of a stage that the `yah-train` binary runs, passed on
+/// unread (`--help` included, so the help is the real one).
+#[derive(Debug, clap::Args)]
+pub struct Forwarded {
+    /// The stage's arguments (see `yah train --help`).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub args: Vec<OsString>,
 }
 
 /// Parses the command line, runs the stage, and turns errors into one line
 /// on stderr and a non-zero exit.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    let verbosity = if cli.quiet { -1 } else { cli.verbose as i8 };
+    init_output(cli.verbose, cli.quiet);
+    let result = match cli.command {
+        Command::Graph(a) => crate::graph::cmd::run(a),
+        Command::Osm(a) => crate::osm::cmd::run(a),
+        Command::Localise(a) => crate::localise::cmd::run(a),
+        Command::Eval(a) => crate::eval::cmd::run(a),
+        Command::Tile(a) => crate::render::cmd::run_tile(a),
+        Command::Tiles(a) => crate::render::cmd::run_tiles(a),
+        Command::Views(a) => crate::views::cmd::run(a),
+        Command::Train(a) => run_yah_train("train", a, (cli.verbose, cli.quiet)),
+        Command::Embed(a) => run_yah_train("embed", a, (cli.verbose, cli.quiet)),
+    };
+    exit_code("yah", result)
+}
+
+/// Sets the progress verbosity and the log level from `-v` (repeatable) and
+/// `-q`; one rule for `yah` and `yah-train`.
+pub fn init_output(verbose: u8, quiet: bool) {
+    let verbosity = if quiet { -1 } else { verbose as i8 };
     crate::progress::set_verbosity(verbosity);
     let level = match verbosity {
         i8::MIN..=-1 => "error",
@@ -61,17 +94,63 @@ pub fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
         .format_timestamp(None)
         .init();
-    let result = match cli.command {
-        Command::Graph(a) => crate::graph::cmd::run(a),
-        Command::Osm(a) => crate::osm::cmd::run(a),
-        Command::Localise(a) => crate::localise::cmd::run(a),
-        Command::Eval(a) => crate::eval::cmd::run(a),
-        Command::Tile(a) => crate::render::cmd::run_tile(a),
-        Command::Tiles(a) => crate::render::cmd::run_tiles(a),
-        Command::Views(a) => crate::views::cmd::run(a),
-        Command::Train(a) => crate::train::cmd::run_train(a),
-        Command::Embed(a) => crate::train::cmd::run_embed(a),
+}
+
+/// Runs `yah-train <stage> args…` in place of this process (so a signal to
+/// `yah train` reaches the training itself), with the `-v`/`-q` given to
+/// yah. It is looked for beside this executable, then on `PATH`.
+fn run_yah_train(stage: &str, a: Forwarded, (verbose, quiet): (u8, bool)) -> anyhow::Result<()> {
+    const NAME: &str = "yah-train";
+    let beside = std::env::current_exe()
+        .ok()
+        .map(|e| e.with_file_name(NAME))
+        .filter(|p| p.is_file());
+    let on_path = || {
+        std::env::var_os("PATH").and_then(|paths| {
+            std::env::split_paths(&paths)
+                .map(|d| d.join(NAME))
+                .find(|p| p.is_file())
+        })
     };
+    let Some(exe) = beside.or_else(on_path) else {
+        anyhow::bail!(
+            "`yah {stage}` runs the {NAME} binary (the part of yah that links libtorch), \
+             which is neither beside this yah nor on PATH: build it with `make build` \
+             or `cargo build -p yah-train` (add --release for a release yah)"
+        );
+    };
+    let mut cmd = std::process::Command::new(&exe);
+    if quiet {
+        cmd.arg("-q");
+    }
+    for _ in 0..verbose {
+        cmd.arg("-v");
+    }
+    cmd.arg(stage).args(&a.args);
+    run_in_place(cmd, &exe)
+}
+
+/// Replaces this process with `cmd` (Unix), else runs it and exits with its
+/// status.
+fn run_in_place(mut cmd: std::process::Command, exe: &Path) -> anyhow::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        let e = cmd.exec();
+        Err(anyhow::anyhow!("{}: cannot run it: {e}", exe.display()))
+    }
+    #[cfg(not(unix))]
+    {
+        let status = cmd
+            .status()
+            .map_err(|e| anyhow::anyhow!("{}: cannot run it: {e}", exe.display()))?;
+        std::process::exit(status.code().unwrap_or(1));
+    }
+}
+
+/// The exit code of a command's result; an error is printed as one line on
+/// stderr, prefixed with `prog`.
+pub fn exit_code(prog: &str, result: anyhow::Result<()>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -83,7 +162,7 @@ pub fn main() -> ExitCode {
                     chain.push(c);
                 }
             }
-            eprintln!("yah: error: {}", chain.join(": "));
+            eprintln!("{prog}: error: {}", chain.join(": "));
             ExitCode::FAILURE
         }
     }

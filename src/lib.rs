@@ -8,7 +8,9 @@
 //! 3. [`render`]: features + locations → heading-aligned map tiles.
 //! 4. [`views`]: locations (+ features or StreetLearn panoramas) → 4-images.
 //! 5. [`shards`]: Parquet shard sets with checksummed manifests.
-//! 6. [`train`]: the two-branch image/map embedding (libtorch).
+//! 6. [`train`]: the training settings; the two-branch image/map embedding
+//!    itself is the `yah-train` crate (`train/`), the one part that links
+//!    libtorch.
 //! 7. [`localise`] and [`eval`]: route search, metrics, plots and the report.
 //!
 //! Shared foundations: [`projection`] (the metric frame), [`geometry`], [`store`] (atomic
@@ -32,3 +34,8 @@ pub mod shards;
 pub mod store;
 pub mod train;
 pub mod views;
+
+/// A digest of yah's sources (both crates) and lock file, set by the build
+/// script. Stages that reuse earlier outputs (`yah embed`, `yah eval`) count
+/// it among their inputs, so a rebuilt yah recomputes them.
+pub const SOURCE_DIGEST: &str = env!("YAH_SOURCE_DIGEST");

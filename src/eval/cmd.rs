@@ -140,7 +140,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
 fn eval_inputs(golden: &std::path::Path, opts: &ReportOptions) -> anyhow::Result<String> {
     let mut parts = vec![
         env!("CARGO_PKG_VERSION").to_string(),
-        env!("YAH_SOURCE_DIGEST").to_string(),
+        crate::SOURCE_DIGEST.to_string(),
         format!("{:?}", opts.turn_penalty),
     ];
     for f in files_under(golden)? {

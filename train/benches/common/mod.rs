@@ -2,10 +2,10 @@
 
 use std::sync::Arc;
 
-use yah::train::PairSource;
-use yah::train::augment::AugmentSpec;
-use yah::train::model::ModelSpec;
-use yah::train::synthetic::SyntheticSource;
+use yah_train::PairSource;
+use yah_train::augment::AugmentSpec;
+use yah_train::model::ModelSpec;
+use yah_train::synthetic::SyntheticSource;
 
 /// Locations of the benches' synthetic source.
 pub const LOCATIONS: usize = 200;

@@ -38,7 +38,7 @@ pub const STEP_HEADER: &str = "step,epoch,loss,lr,samples_per_s";
 
 /// Writes step rows as CSV atomically.
 pub fn write_steps(path: &Path, rows: &[StepRow]) -> Result<(), TrainError> {
-    crate::store::write_atomic(path, |w| {
+    yah::store::write_atomic(path, |w| {
         writeln!(w, "{STEP_HEADER}")?;
         for r in rows {
             writeln!(
@@ -55,7 +55,7 @@ pub fn write_steps(path: &Path, rows: &[StepRow]) -> Result<(), TrainError> {
 /// Reads the numeric rows of a metrics CSV of an earlier run (for
 /// `--resume`), `width` fields each; a bad line is an error naming it.
 fn read_numeric(path: &Path, width: usize) -> Result<Vec<Vec<f64>>, TrainError> {
-    let text = std::fs::read_to_string(path).map_err(|e| crate::store::StoreError::io(path, e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| yah::store::StoreError::io(path, e))?;
     text.lines()
         .enumerate()
         .skip(1)
@@ -100,7 +100,7 @@ pub fn read_val(path: &Path) -> Result<Vec<ValRow>, TrainError> {
 
 /// Writes validation rows as CSV atomically.
 pub fn write_val(path: &Path, rows: &[ValRow]) -> Result<(), TrainError> {
-    crate::store::write_atomic(path, |w| {
+    yah::store::write_atomic(path, |w| {
         writeln!(w, "epoch,recall_top1pct,chance")?;
         for r in rows {
             writeln!(w, "{},{:.4},{:.4}", r.epoch, r.recall_top1pct, r.chance)?;
@@ -176,6 +176,6 @@ pub fn plot_loss(path: &Path, rows: &[StepRow]) -> Result<(), TrainError> {
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    std::fs::rename(&tmp, path).map_err(|e| crate::store::StoreError::io(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| yah::store::StoreError::io(path, e))?;
     Ok(())
 }

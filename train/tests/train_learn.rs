@@ -11,12 +11,12 @@ use std::sync::{Arc, Mutex};
 static TORCH_SEED: Mutex<()> = Mutex::new(());
 
 use tch::Device;
-use yah::train::augment::AugmentSpec;
-use yah::train::batch::{epoch_plan, make_batch, mix_seed};
-use yah::train::descriptors::{embed_locations, topk_recall};
-use yah::train::model::ModelSpec;
-use yah::train::synthetic::SyntheticSource;
-use yah::train::{TrainConfig, Trainer, train};
+use yah_train::augment::AugmentSpec;
+use yah_train::batch::{epoch_plan, make_batch, mix_seed};
+use yah_train::descriptors::{embed_locations, topk_recall};
+use yah_train::model::ModelSpec;
+use yah_train::synthetic::SyntheticSource;
+use yah_train::{TrainConfig, Trainer, train};
 
 #[test]
 fn tiny_model_overfits_twenty_locations() {

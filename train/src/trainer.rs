@@ -269,7 +269,7 @@ pub fn train(
         erase_p: cfg.erase_p,
     };
     let total = (epochs as u64).saturating_sub(tr.state.epochs_done as u64) * spe;
-    let bar = crate::progress::bar(total, "train");
+    let bar = yah::progress::bar(total, "train");
     for epoch in tr.state.epochs_done..epochs {
         let plan: Vec<(Vec<usize>, u64)> = epoch_plan(&train_ids, nb, seed, epoch)
             .into_iter()

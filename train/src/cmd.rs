@@ -91,7 +91,7 @@ struct Resolved {
 
 fn resolve(a: &SourceArgs, split: Split) -> anyhow::Result<Resolved> {
     let pipeline = match &a.pipeline {
-        Some(p) => Some(crate::pipeline::Pipeline::load(p)?),
+        Some(p) => Some(yah::pipeline::Pipeline::load(p)?),
         None => None,
     };
     let mut cfg = pipeline
@@ -118,9 +118,9 @@ fn resolve(a: &SourceArgs, split: Split) -> anyhow::Result<Resolved> {
         (Some(n), _) => Arc::new(SyntheticSource::new(n, seed, 256, 128)),
         (None, Some(p)) => {
             let dir = &p.dataset.out;
-            let locations = crate::graph::read_locations(&dir.join("locations.parquet"))
+            let locations = yah::graph::read_locations(&dir.join("locations.parquet"))
                 .context("reading the graph (run `yah graph` with this pipeline first)")?;
-            let spec = crate::views::CropSpec {
+            let spec = yah::views::CropSpec {
                 view_px: p.views.view_px,
                 fov_deg: p.views.fov_deg,
             };
@@ -171,7 +171,7 @@ pub fn run_train(a: TrainArgs) -> anyhow::Result<()> {
     let out = a.out.unwrap_or_else(|| r.out_dir.join("train"));
     let s = super::train(r.source, &r.cfg, r.seed, &out, a.resume).context("yah train")?;
     let last = s.val.last();
-    if crate::progress::verbosity() >= 0 {
+    if yah::progress::verbosity() >= 0 {
         println!(
             "trained {} steps: mean loss {:.4} (first epoch) -> {:.4} (last epoch); held-out top-1% recall {} (chance {}); model {}",
             s.steps,
@@ -217,12 +217,12 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
     // these, and they are intact, a rerun (`make demo` again) reuses them.
     let inputs = embed_inputs(&model_path, &r.out_dir, &r.cfg.preset, &ids)?;
     let record = out.with_extension("inputs.json");
-    let record = crate::store::ReuseRecord::at(record);
+    let record = yah::store::ReuseRecord::at(record);
     if !a.force
         && let Some(inputs) = &inputs
         && record.is_current(inputs, std::slice::from_ref(&out))
     {
-        if crate::progress::verbosity() >= 0 {
+        if yah::progress::verbosity() >= 0 {
             println!(
                 "{}: up to date with {} (--force re-embeds)",
                 out.display(),
@@ -231,14 +231,14 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let bar = crate::progress::bar(r.source.len() as u64, "embed");
+    let bar = yah::progress::bar(r.source.len() as u64, "embed");
     let rows = descriptors::embed_all(&net, r.source.as_ref(), device, 32, &bar)?;
     bar.finish_and_clear();
     descriptors::write_parquet(&out, &ids, &rows, &r.cfg.preset)?;
     if let Some(inputs) = inputs {
         record.write(&inputs, std::slice::from_ref(&out))?;
     }
-    if crate::progress::verbosity() >= 0 {
+    if yah::progress::verbosity() >= 0 {
         println!("{} locations -> {}", rows.len(), out.display());
     }
     Ok(())
@@ -246,7 +246,7 @@ pub fn run_embed(a: EmbedArgs) -> anyhow::Result<()> {
 
 /// A digest of everything the descriptors depend on: the model's bytes, the
 /// tiles and views manifests (which checksum every shard), the preset, the
-/// locations embedded and yah's sources (`YAH_SOURCE_DIGEST`). `None`
+/// locations embedded and yah's sources ([`yah::SOURCE_DIGEST`]). `None`
 /// without shard manifests (the synthetic source), which is always
 /// embedded afresh.
 fn embed_inputs(
@@ -256,20 +256,18 @@ fn embed_inputs(
     ids: &[u64],
 ) -> anyhow::Result<Option<String>> {
     let mut parts = vec![
-        crate::store::sha256_file(model)?,
+        yah::store::sha256_file(model)?,
         preset.to_string(),
-        env!("YAH_SOURCE_DIGEST").to_string(),
+        yah::SOURCE_DIGEST.to_string(),
     ];
     for kind in ["tiles", "views"] {
-        let m = crate::shards::manifest::manifest_path(dataset, kind, None);
+        let m = yah::shards::manifest::manifest_path(dataset, kind, None);
         if !m.exists() {
             return Ok(None);
         }
-        parts.push(crate::store::sha256_file(&m)?);
+        parts.push(yah::store::sha256_file(&m)?);
     }
     let ids: Vec<String> = ids.iter().map(|i| i.to_string()).collect();
-    parts.push(crate::store::sha256_bytes(ids.join(",").as_bytes()));
-    Ok(Some(crate::store::sha256_bytes(
-        parts.join("\n").as_bytes(),
-    )))
+    parts.push(yah::store::sha256_bytes(ids.join(",").as_bytes()));
+    Ok(Some(yah::store::sha256_bytes(parts.join("\n").as_bytes())))
 }

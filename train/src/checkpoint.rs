@@ -277,13 +277,13 @@ pub fn save(
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| crate::store::StoreError::io(dir, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| yah::store::StoreError::io(dir, e))?;
     let tmp = dir.join(format!(
         ".yah-tmp-{}.safetensors",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("ckpt")
     ));
     Tensor::write_safetensors(&named, &tmp)?;
-    std::fs::rename(&tmp, path).map_err(|e| crate::store::StoreError::io(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| yah::store::StoreError::io(path, e))?;
     Ok(())
 }
 

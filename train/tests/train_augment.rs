@@ -3,9 +3,9 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use yah::train::augment::{AugmentSpec, Draw, Orientation, augment, geometric, plain};
-use yah::train::batch::{epoch_plan, make_batch};
-use yah::train::synthetic::{Scene, SyntheticSource};
+use yah_train::augment::{AugmentSpec, Draw, Orientation, augment, geometric, plain};
+use yah_train::batch::{epoch_plan, make_batch};
+use yah_train::synthetic::{Scene, SyntheticSource};
 
 /// Moves a world point the way `o` moves tile content: mirror x first,
 /// then quarter turns counter-clockwise.
@@ -174,8 +174,8 @@ fn loader_batches_are_make_batch_whatever_the_priority_and_load() {
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::time::Instant;
-    use yah::train::PairSource;
-    use yah::train::batch::{Loader, LoaderOptions};
+    use yah_train::PairSource;
+    use yah_train::batch::{Loader, LoaderOptions};
 
     let src: Arc<dyn PairSource> = Arc::new(SyntheticSource::new(20, 3, 64, 32));
     let spec = AugmentSpec {

@@ -219,6 +219,6 @@ pub fn write_parquet(
         w.write(&batch).map_err(|e| pq(&e))?;
         w.close().map_err(|e| pq(&e))?;
     }
-    crate::store::write_bytes_atomic(path, &buf)?;
+    yah::store::write_bytes_atomic(path, &buf)?;
     Ok(())
 }

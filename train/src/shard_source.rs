@@ -14,9 +14,9 @@ use arrow::array::{Array, BinaryArray, StringArray, UInt32Array};
 
 use super::TrainError;
 use super::data::{LocationPair, PairSource};
-use crate::graph::{Direction, Location};
-use crate::views::table::ViewRecord;
-use crate::views::{CropSpec, Cropper, Jitter, View};
+use yah::graph::{Direction, Location};
+use yah::views::table::ViewRecord;
+use yah::views::{CropSpec, Cropper, Jitter, View};
 
 /// Which locations a [`ShardSource`] serves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,7 +51,7 @@ impl ShardSource {
             .collect();
         let wanted: HashMap<u32, usize> = ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
         let mut tiles: Vec<[Option<Vec<u8>>; 2]> = vec![[None, None]; ids.len()];
-        for batch in crate::shards::read_batches(dir, "tiles").map_err(|e| data(&e))? {
+        for batch in yah::shards::read_batches(dir, "tiles").map_err(|e| data(&e))? {
             let col = |n: &str| batch.column_by_name(n);
             let (Some(id), Some(scale), Some(png)) = (
                 col("location_id").and_then(|c| c.as_any().downcast_ref::<UInt32Array>()),
@@ -86,7 +86,7 @@ impl ShardSource {
                 ))),
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let panos = crate::views::table::read_records(dir, &ids).map_err(|e| data(&e))?;
+        let panos = yah::views::table::read_records(dir, &ids).map_err(|e| data(&e))?;
         if panos.len() != ids.len() {
             return Err(TrainError::Data(format!(
                 "{}: {} of {} locations have panoramas; rerun `yah views` for this pipeline",
@@ -117,8 +117,7 @@ impl PairSource for ShardSource {
         let bad = |what: &str, e: &dyn std::fmt::Display| {
             TrainError::Data(format!("location {}: {what}: {e}", self.ids[i]))
         };
-        let decode =
-            |b: &[u8]| crate::render::encode::decode_png(b).map_err(|e| bad("tile PNG", &e));
+        let decode = |b: &[u8]| yah::render::encode::decode_png(b).map_err(|e| bad("tile PNG", &e));
         let [s1, s2] = &self.tiles[i];
         let pano = self.panos[i]
             .panorama()

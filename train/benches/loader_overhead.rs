@@ -27,6 +27,7 @@
 //! `YAH_BENCH_DEVICE` (default `cpu`).
 
 mod common;
+#[path = "../../benches/cpu_time/mod.rs"]
 mod cpu_time;
 
 use std::hint::black_box;
@@ -34,10 +35,10 @@ use std::time::{Duration, Instant};
 
 use cpu_time::process_cpu_secs;
 
-use yah::train::batch::{Loader, LoaderOptions, make_batch};
-use yah::train::model::ModelSpec;
-use yah::train::trainer::batch_tensors;
-use yah::train::{TrainConfig, Trainer, parse_device};
+use yah_train::batch::{Loader, LoaderOptions, make_batch};
+use yah_train::model::ModelSpec;
+use yah_train::trainer::batch_tensors;
+use yah_train::{TrainConfig, Trainer, parse_device};
 
 /// Batches the loader may hold while the consumer is busy: the channel's
 /// `ahead` plus the one its producer thread blocks on.

@@ -1,11 +1,11 @@
 //! Shapes of both paper branches at 128 px, and bit-exact checkpoints.
 
 use tch::{Device, Kind, Tensor, nn};
-use yah::train::augment::AugmentSpec;
-use yah::train::batch::make_batch;
-use yah::train::model::{Embedder, ModelSpec};
-use yah::train::synthetic::SyntheticSource;
-use yah::train::{TrainConfig, Trainer};
+use yah_train::augment::AugmentSpec;
+use yah_train::batch::make_batch;
+use yah_train::model::{Embedder, ModelSpec};
+use yah_train::synthetic::SyntheticSource;
+use yah_train::{TrainConfig, Trainer};
 
 fn norms(t: &Tensor) -> Vec<f64> {
     Vec::try_from(

@@ -2,7 +2,7 @@
 //! on a batch with K > 1, and a finite-difference gradient check.
 
 use tch::{Kind, Tensor};
-use yah::train::loss::SoftMarginLoss;
+use yah_train::loss::SoftMarginLoss;
 
 fn t(rows: &[&[f64]]) -> Tensor {
     let flat: Vec<f64> = rows.iter().flat_map(|r| r.iter().copied()).collect();

@@ -22,10 +22,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use yah::train::batch::{Loader, LoaderOptions, make_batch};
-use yah::train::model::ModelSpec;
-use yah::train::trainer::batch_tensors;
-use yah::train::{TrainConfig, Trainer, parse_device};
+use yah_train::batch::{Loader, LoaderOptions, make_batch};
+use yah_train::model::ModelSpec;
+use yah_train::trainer::batch_tensors;
+use yah_train::{TrainConfig, Trainer, parse_device};
 
 fn bench_preset(c: &mut Criterion, spec: ModelSpec, nb: usize, k: usize) {
     let device =
