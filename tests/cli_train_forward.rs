@@ -38,7 +38,10 @@ fn train_without_yah_train_names_what_to_build() {
         .output()
         .expect("run yah");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "yah train without yah-train must fail");
+    assert!(
+        !out.status.success(),
+        "yah train without yah-train must fail"
+    );
     assert!(
         err.contains("yah-train") && err.contains("cargo build -p yah-train"),
         "the error names the missing binary and how to build it: {err}"
