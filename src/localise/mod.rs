@@ -80,17 +80,7 @@ pub fn localise_engine(
     method: &str,
     engine: Engine,
 ) -> RouteRanks {
-    let plan = match engine {
-        // With the hard turn constraint the candidate set is small anyway
-        // and the tree engine is faster than the bounded engine's dense
-        // passes (measured on Union Square: also for AR's edge costs, 0.37
-        // against 1.40 s), so it runs there.
-        Engine::Auto if cfg.turns != TurnMode::Hard => BoundedPlan::new(sg, cost, cfg),
-        Engine::Bounded => BoundedPlan::new(sg, cost, cfg),
-        Engine::Auto | Engine::Tree => None,
-    }
-    .map(|p| p.share_rows(&routes.routes));
-    let edge_rows = tree_edge_rows(sg, cost, plan.is_none());
+    let (plan, edge_rows) = engines(sg, routes, cost, cfg, engine);
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -141,6 +131,32 @@ fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
     })
 }
 
+/// The prepared engines of one evaluation: the bounded plan where `engine`
+/// picks it, else the tree engine's edge rows (for an edge-cost model).
+fn engines<'a>(
+    sg: &'a SearchGraph<'a>,
+    routes: &Routes,
+    cost: &'a dyn CostModel,
+    cfg: &SearchConfig,
+    engine: Engine,
+) -> (
+    Option<BoundedPlan<'a>>,
+    Option<Box<dyn search::EdgeRows + 'a>>,
+) {
+    let plan = match engine {
+        // With the hard turn constraint the candidate set is small anyway
+        // and the tree engine is faster than the bounded engine's dense
+        // passes (measured on Union Square: also for AR's edge costs, 0.37
+        // against 1.40 s), so it runs there.
+        Engine::Auto if cfg.turns != TurnMode::Hard => BoundedPlan::new(sg, cost, cfg),
+        Engine::Bounded => BoundedPlan::new(sg, cost, cfg),
+        Engine::Auto | Engine::Tree => None,
+    }
+    .map(|p| p.share_rows(&routes.routes));
+    let edge_rows = tree_edge_rows(sg, cost, plan.is_none());
+    (plan, edge_rows)
+}
+
 /// An edge-cost model's rows of every edge, prepared once for the tree
 /// engine's steps that reach many edges (where `tree` runs it).
 fn tree_edge_rows<'s>(
@@ -163,32 +179,31 @@ pub fn top1_paths(
     cost: &dyn CostModel,
     cfg: &SearchConfig,
 ) -> Vec<Vec<u32>> {
-    let plan = BoundedPlan::new(sg, cost, cfg).map(|p| p.share_rows(&routes.routes));
-    let edge_rows = tree_edge_rows(sg, cost, plan.is_none());
+    // The engine `localise` itself would run: the bounded engine under the
+    // hard turn constraint took most of a calibrated `--method ar --turns`
+    // run.
+    let (plan, edge_rows) = engines(sg, routes, cost, cfg, Engine::Auto);
     routes
         .routes
         .par_iter()
         .enumerate()
-        .map_init(
-            || {
-                let mut ws = Workspace::default();
+        .map(|(r, route)| {
+            let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
+            let q = Query { route, turns: bits };
+            with_workspace(|ws| {
                 ws.record_tops = true;
-                ws
-            },
-            |ws, (r, route)| {
-                let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
-                let q = Query { route, turns: bits };
                 match &plan {
                     Some(p) => p.search_route(q, ws),
                     None => search_route_with(sg, cost, edge_rows.as_deref(), cfg, q, ws),
                 };
+                ws.record_tops = false;
                 ws.tops
                     .last()
                     .and_then(|t| t.first())
                     .cloned()
                     .unwrap_or_default()
-            },
-        )
+            })
+        })
         .collect()
 }
 
