@@ -9,7 +9,7 @@ use proptest::prelude::*;
 
 use yah::localise::bounded::BoundedPlan;
 use yah::localise::brute::brute_search_route;
-use yah::localise::cost::DescriptorCost;
+use yah::localise::cost::{DescriptorCost, FusedCost};
 use yah::localise::golden::{AreaGraph, Descriptors, FeaturePair, Location, Metric};
 use yah::localise::search::{
     CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route,
@@ -394,5 +394,38 @@ fn ar_calibration_recovers_the_var_model() {
             l >= 0.999 * c - 1e-3,
             "location {v}: bound {l} far below the cost {c}"
         );
+    }
+}
+
+proptest! {
+    /// A fused cost's whole rows (the tree engine's dense steps) are its
+    /// single costs, bit for bit, for Euclidean and Hamming parts alike.
+    #[test]
+    fn fused_rows_are_the_single_costs(
+        n in 1usize..40,
+        vals in prop::collection::vec(-3i32..4, 40 * 24),
+        frac in prop::collection::vec(0.0f32..1.0, 40 * 16),
+    ) {
+        let es = |side: usize| Descriptors {
+            dim: 16,
+            data: (0..n * 16).map(|i| frac[(i + side * 7) % frac.len()] * 3.0 - 1.0).collect(),
+        };
+        let bsd = |side: usize| Descriptors {
+            dim: 4,
+            data: (0..n * 4).map(|i| (vals[i + side * n * 4] > 0) as i32 as f32).collect(),
+        };
+        let pair = |image, map, metric| FeaturePair { name: "t".into(), image, map, metric };
+        let a = pair(es(0), es(1), Metric::Euclidean);
+        let b = pair(bsd(0), bsd(1), Metric::Hamming);
+        let fused = FusedCost::new(vec![&a, &b]);
+        let mut row = Vec::new();
+        for q in 0..n as u32 {
+            fused.cost_row(0, q, &mut row, n);
+            prop_assert_eq!(row.len(), n);
+            for (v, &c) in row.iter().enumerate() {
+                let want = fused.cost(0, q, v as u32);
+                prop_assert_eq!(c.to_bits(), want.to_bits(), "q {} v {}", q, v);
+            }
+        }
     }
 }

@@ -94,6 +94,8 @@ pub struct FusedCost<'a> {
     pub parts: Vec<&'a FeaturePair>,
     /// Per-pair divisors.
     pub scales: Vec<f64>,
+    /// Each pair's cost model, for whole rows ([`CostModel::cost_row`]).
+    rows: Vec<DescriptorCost<'a>>,
 }
 
 impl<'a> FusedCost<'a> {
@@ -101,14 +103,14 @@ impl<'a> FusedCost<'a> {
     /// (estimated on a fixed, evenly spaced sample of query locations).
     pub fn new(parts: Vec<&'a FeaturePair>) -> Self {
         let mut row = Vec::new();
+        let rows: Vec<DescriptorCost<'a>> = parts.iter().map(|p| DescriptorCost::new(p)).collect();
         let scales = parts
             .iter()
-            .map(|p| {
+            .zip(&rows)
+            .map(|(p, rows)| {
                 let n = p.image.rows();
                 let step = (n / 64).max(1);
                 let (mut sum, mut count) = (0.0, 0usize);
-                // One transposition of the map for all the sampled rows.
-                let rows = DescriptorCost::new(p);
                 for q in (0..n).step_by(step) {
                     rows.cost_row(0, q as u32, &mut row, p.map.rows());
                     sum += row.iter().sum::<f64>();
@@ -121,7 +123,11 @@ impl<'a> FusedCost<'a> {
                 }
             })
             .collect();
-        FusedCost { parts, scales }
+        FusedCost {
+            parts,
+            scales,
+            rows,
+        }
     }
 }
 
@@ -132,6 +138,30 @@ impl CostModel for FusedCost<'_> {
             .zip(&self.scales)
             .map(|(p, s)| p.cost(q, v) / s)
             .sum()
+    }
+
+    /// Each pair's whole exact row (vectorised, bit-identical to its single
+    /// costs), then per location the very expression of [`Self::cost`]: the
+    /// tree engine scores whole rows at its dense steps, and one location at
+    /// a time took about three times as long under the hard turn constraint.
+    fn cost_row(&self, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
+        let part_rows: Vec<Vec<f64>> = self
+            .rows
+            .iter()
+            .map(|r| {
+                let mut row = Vec::new();
+                r.cost_row(step, q, &mut row, n);
+                row
+            })
+            .collect();
+        out.clear();
+        out.extend((0..n).map(|v| {
+            part_rows
+                .iter()
+                .zip(&self.scales)
+                .map(|(row, s)| row[v] / s)
+                .sum::<f64>()
+        }));
     }
 
     fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
