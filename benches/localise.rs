@@ -2,7 +2,8 @@
 //! Square data (`$YAH_SHARED/golden/unionsquare5k`, default ../shared), with
 //! the default engine (`auto`: bounded where it applies) and, for the
 //! before/after comparison, the plain tree engine (`tree`); the authors'
-//! configurations, then the VAR(1) localiser (`--method ar`).
+//! configurations, the turn-only baseline, the fused S1+S2 localiser
+//! (`--method fused`), then the VAR(1) localiser (`--method ar`).
 //!
 //! `YAH_BENCH_ENGINES=auto` skips the tree engine runs.
 //!
@@ -19,7 +20,7 @@ use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use yah::localise::cost::DescriptorCost;
+use yah::localise::cost::{DescriptorCost, FusedCost, ZeroCost};
 use yah::localise::golden::GoldenArea;
 use yah::localise::search::{SearchConfig, SearchGraph, TurnMode};
 use yah::localise::{Engine, calibrated_ar, localise_engine};
@@ -65,9 +66,31 @@ fn bench(c: &mut Criterion) {
             localise_engine(&sg, &area.routes, Some(&turns), &cost, &cfg, &name, engine);
         });
     }
+    // The turn-only baseline of `yah eval` (every step costs 0: all ties)
+    // and the fused S1+S2 localiser (`--method fused`).
+    let es = area.features("es_s1").expect("features");
+    let es2 = area.features("es_s2").expect("features");
+    let fused = FusedCost::new(vec![&es, &es2]);
+    for (name, cost, hard) in [
+        (
+            "turns_only_turns30_keep100",
+            &ZeroCost as &dyn yah::localise::search::CostModel,
+            true,
+        ),
+        ("fused_s1s2_keep100", &fused, false),
+        ("fused_s1s2_turns30_keep100", &fused, true),
+    ] {
+        let cfg = SearchConfig {
+            turns: if hard { TurnMode::Hard } else { TurnMode::Off },
+            ..SearchConfig::default()
+        };
+        let t = hard.then_some(&turns);
+        engines(&mut g, name, &|engine| {
+            localise_engine(&sg, &area.routes, t, cost, &cfg, name, engine);
+        });
+    }
     // The VAR(1) localiser (`--method ar`): edge costs, calibrated once on
     // the authors' top-1 paths (not timed).
-    let es = area.features("es_s1").expect("features");
     for (name, hard) in [
         ("ar_es_s1_keep100", false),
         ("ar_es_s1_turns30_keep100", true),

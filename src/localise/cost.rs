@@ -141,27 +141,30 @@ impl CostModel for FusedCost<'_> {
     }
 
     /// Each pair's whole exact row (vectorised, bit-identical to its single
-    /// costs), then per location the very expression of [`Self::cost`]: the
-    /// tree engine scores whole rows at its dense steps, and one location at
-    /// a time took about three times as long under the hard turn constraint.
+    /// costs), divided and summed in [`Self::cost`]'s order: the tree engine
+    /// scores whole rows at its dense steps, and one location at a time took
+    /// about twice as long under the hard turn constraint. The sum starts
+    /// from the first term itself, which is what `Sum`'s `+0.0` or `−0.0`
+    /// start gives too, since no distance is `−0.0`; a property test holds
+    /// the two bit for bit.
     fn cost_row(&self, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
-        let part_rows: Vec<Vec<f64>> = self
-            .rows
-            .iter()
-            .map(|r| {
-                let mut row = Vec::new();
-                r.cost_row(step, q, &mut row, n);
-                row
-            })
-            .collect();
-        out.clear();
-        out.extend((0..n).map(|v| {
-            part_rows
-                .iter()
-                .zip(&self.scales)
-                .map(|(row, s)| row[v] / s)
-                .sum::<f64>()
-        }));
+        let Some((first, rest)) = self.rows.split_first() else {
+            out.clear();
+            out.resize(n, std::iter::empty::<f64>().sum());
+            return;
+        };
+        first.cost_row(step, q, out, n);
+        let s0 = self.scales[0];
+        for o in out.iter_mut() {
+            *o /= s0;
+        }
+        let mut part = Vec::new();
+        for (r, &s) in rest.iter().zip(&self.scales[1..]) {
+            r.cost_row(step, q, &mut part, n);
+            for (o, &x) in out.iter_mut().zip(&part) {
+                *o += x / s;
+            }
+        }
     }
 
     fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
