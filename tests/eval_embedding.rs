@@ -54,3 +54,36 @@ fn retrieval_figures_match_the_authors() {
         );
     }
 }
+
+/// The ranks are the definition's, 1 + the number of map descriptors
+/// strictly closer than the own one, with the distance of the route search
+/// (`step_cost`), on descriptors with exact ties (repeated map rows).
+#[test]
+fn ranks_follow_the_definition_with_ties() {
+    use yah::localise::golden::{Descriptors, Metric, step_cost};
+    let (n, dim) = (300usize, 16usize);
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    };
+    let image: Vec<f32> = (0..n * dim).map(|_| next()).collect();
+    let mut map: Vec<f32> = (0..n * dim).map(|_| next()).collect();
+    // Every tenth map row repeats the one before: equal distances.
+    for r in (10..n).step_by(10) {
+        map.copy_within((r - 1) * dim..r * dim, r * dim);
+    }
+    let image = Descriptors { dim, data: image };
+    let map = Descriptors { dim, data: map };
+    let m = EmbeddingMetrics::compute(&image, &map, 1);
+    for i in 0..n {
+        let own = step_cost(Metric::Euclidean, image.row(i), map.row(i));
+        let want = 1
+            + (0..n)
+                .filter(|&j| step_cost(Metric::Euclidean, image.row(i), map.row(j)) < own)
+                .count();
+        assert_eq!(m.ranks[i], want, "rank of query {i}");
+    }
+}

@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::localise::golden::{Descriptors, Metric, step_cost};
+use crate::localise::simd;
 
 /// Retrieval results of one embedding.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,14 +38,30 @@ impl EmbeddingMetrics {
     pub fn compute(image: &Descriptors, map: &Descriptors, seed: u64) -> EmbeddingMetrics {
         let n = image.rows().min(map.rows());
         let metric = Metric::Euclidean;
+        // Whole rows of exact distances, vectorised over the map's columns
+        // and bit-identical to `step_cost` (the route search's rows): the
+        // N² single distances were most of `yah eval`'s time outside the
+        // route search.
+        let cols = (image.dim == map.dim).then(|| simd::map_columns(&map.data, map.dim));
         let ranks: Vec<usize> = (0..n)
             .into_par_iter()
-            .map(|i| {
+            .map_init(Vec::new, |row, i| {
                 let q = image.row(i);
-                let own = step_cost(metric, q, map.row(i));
-                1 + (0..n)
-                    .filter(|&j| step_cost(metric, q, map.row(j)) < own)
-                    .count()
+                match &cols {
+                    Some(cols) => {
+                        row.clear();
+                        row.resize(map.rows(), 0.0);
+                        simd::euclid_exact_cols(q, cols, row);
+                        let own = row[i];
+                        1 + row[..n].iter().filter(|&&d| d < own).count()
+                    }
+                    None => {
+                        let own = step_cost(metric, q, map.row(i));
+                        1 + (0..n)
+                            .filter(|&j| step_cost(metric, q, map.row(j)) < own)
+                            .count()
+                    }
+                }
             })
             .collect();
         let matched = (0..n)
