@@ -9,7 +9,7 @@ use proptest::prelude::*;
 
 use yah::localise::bounded::BoundedPlan;
 use yah::localise::brute::brute_search_route;
-use yah::localise::cost::{DescriptorCost, FusedCost};
+use yah::localise::cost::{DescriptorCost, FusedCost, ZeroCost};
 use yah::localise::golden::{AreaGraph, Descriptors, FeaturePair, Location, Metric};
 use yah::localise::search::{
     CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route,
@@ -202,6 +202,29 @@ proptest! {
         prop_assert_eq!(got, want, "ranks, n={}", n);
         // The whole ordered top-k, not just the ranks: this pins the tie order.
         prop_assert_eq!(&ws.tops, &want_tops, "top candidates, n={}", n);
+    }
+
+    /// Every cost 0 (the turn-only baseline): all candidates tie, and the
+    /// trees order them by their roots at once (`Tree::flat_root`).
+    #[test]
+    fn engines_without_costs_equal_brute_force(c in case()) {
+        let n = c.yaw.len();
+        let graph = graph_of(&c);
+        let route = route_of(&graph, &c.walk);
+        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let q = Query { route: &route, turns: &turns };
+        let (want, want_tops) = brute_search_route(&graph, &ZeroCost, &c.cfg, q);
+        let sg = SearchGraph::new(&graph, route.len());
+        let mut ws = Workspace::default();
+        ws.record_tops = true;
+        let got = search_route(&sg, &ZeroCost, &c.cfg, q, &mut ws);
+        prop_assert_eq!(got, want.clone(), "tree ranks, n={}", n);
+        prop_assert_eq!(&ws.tops, &want_tops, "tree top candidates, n={}", n);
+        if let Some(plan) = BoundedPlan::new(&sg, &ZeroCost, &c.cfg) {
+            let got = plan.search_route(q, &mut ws);
+            prop_assert_eq!(got, want, "bounded ranks, n={}", n);
+            prop_assert_eq!(&ws.tops, &want_tops, "bounded top candidates, n={}", n);
+        }
     }
 }
 

@@ -806,6 +806,9 @@ impl<'a> BoundedPlan<'a> {
         } = ws;
         tops.clear();
         tree.clear();
+        // Its pushes do not keep the flat roots (the turn-only baseline runs
+        // on the tree engine).
+        tree.track_flat = false;
         let umax =
             b.u.iter()
                 .filter(|u| u.is_finite())

@@ -216,6 +216,10 @@ impl CostModel for ZeroCost {
         0.0
     }
 
+    fn all_zero(&self) -> bool {
+        true
+    }
+
     fn bounds<'s>(&'s self, _order: &[u32]) -> Box<dyn RowBounds + 's> {
         Box::new(ZeroRows)
     }

@@ -96,6 +96,12 @@ pub trait CostModel: Sync {
         out.extend((0..n as u32).map(|v| self.cost(step, q, v)));
     }
 
+    /// Whether every step cost is 0 (the turn-only baseline): the tree
+    /// engine then keeps [`Tree::flat_root`] to order its ties quickly.
+    fn all_zero(&self) -> bool {
+        false
+    }
+
     /// Lower bounds of whole cost rows, for the bounded engine: the returned
     /// object writes, for each position `p`, a value `≤ cost(step, q,
     /// order[p])` (as `f32`). The default evaluates [`CostModel::cost`]
@@ -295,6 +301,17 @@ pub(crate) struct Tree {
     pub(crate) parent: Vec<u32>,
     pub(crate) score: Vec<f64>,
     pub(crate) ord: Vec<u8>,
+    /// With [`Tree::track_flat`]: the root of a node whose every ancestor
+    /// has its very score (each step cost 0 since the root), else
+    /// [`NONE`]. Two such nodes with equal scores and different roots are
+    /// ordered by their roots at once ([`Tree::cmp`]), where the walk would
+    /// climb to the roots.
+    flat_root: Vec<u32>,
+    /// Whether [`Tree::flat_root`] is kept ([`Tree::push_tracked`]): by the
+    /// tree engine for a cost model whose costs are all 0 (the turn-only
+    /// baseline, all ties, which it makes about 45 % faster). Kept in every
+    /// tree, it cost the other configurations 3–8 %.
+    pub(crate) track_flat: bool,
 }
 
 impl Tree {
@@ -303,6 +320,7 @@ impl Tree {
         self.parent.clear();
         self.score.clear();
         self.ord.clear();
+        self.flat_root.clear();
     }
 
     pub(crate) fn push(&mut self, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
@@ -313,9 +331,36 @@ impl Tree {
         (self.loc.len() - 1) as u32
     }
 
+    /// [`Tree::push`], keeping [`Tree::flat_root`] too: for trees that
+    /// [`Tree::track_flat`] (apart, so that other trees' pushes stay as
+    /// they were).
+    pub(crate) fn push_tracked(&mut self, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
+        let id = self.push(loc, parent, score, ord);
+        let flat_root = if parent == NONE {
+            id
+        } else if score == self.score[parent as usize] {
+            self.flat_root[parent as usize]
+        } else {
+            NONE
+        };
+        self.flat_root.push(flat_root);
+        id
+    }
+
     /// The authors' order between two candidates of the same step: score,
     /// then the parents' order, then successor order; roots by location.
-    pub(crate) fn cmp(&self, mut a: u32, mut b: u32) -> Ordering {
+    #[inline]
+    pub(crate) fn cmp(&self, a: u32, b: u32) -> Ordering {
+        if self.track_flat {
+            self.cmp_walk::<true>(a, b)
+        } else {
+            self.cmp_walk::<false>(a, b)
+        }
+    }
+
+    /// [`Tree::cmp`]'s walk up the two paths; `FLAT`: with the shortcut of
+    /// [`Tree::flat_root`].
+    fn cmp_walk<const FLAT: bool>(&self, mut a: u32, mut b: u32) -> Ordering {
         loop {
             if a == b {
                 return Ordering::Equal;
@@ -324,6 +369,16 @@ impl Tree {
             match self.score[ia].partial_cmp(&self.score[ib]) {
                 Some(Ordering::Equal) | None => {}
                 Some(o) => return o,
+            }
+            // Equal scores all the way up and disjoint paths (a common
+            // ancestor would share the root): the walk would reach the
+            // roots and compare their locations. (A NaN score is never
+            // flat, so it takes the walk.)
+            if FLAT {
+                let (ra, rb) = (self.flat_root[ia], self.flat_root[ib]);
+                if ra != NONE && rb != NONE && ra != rb {
+                    return self.loc[ra as usize].cmp(&self.loc[rb as usize]);
+                }
             }
             let (pa, pb) = (self.parent[ia], self.parent[ib]);
             if pa == NONE {
@@ -601,6 +656,8 @@ pub fn search_route_with(
     } = ws;
     tops.clear();
     tree.clear();
+    tree.track_flat = cost.all_zero();
+    let track = tree.track_flat;
     cur.clear();
     let mut ranks = Vec::with_capacity(len);
     if len == 0 {
@@ -609,7 +666,11 @@ pub fn search_route_with(
     let n = graph.len();
     full_row(cost, 0, query.route[0], row, n);
     for (v, &c) in row.iter().enumerate() {
-        cur.push(tree.push(v as u32, NONE, c, 0));
+        cur.push(if track {
+            tree.push_tracked(v as u32, NONE, c, 0)
+        } else {
+            tree.push(v as u32, NONE, c, 0)
+        });
     }
     let mut top: Vec<u32> = Vec::with_capacity(cfg.top);
     for m in 1..=len {
@@ -669,7 +730,11 @@ pub fn search_route_with(
                 // (IEEE addition is commutative, so this equals the reference's
                 // `inc += p`; with no penalty, 0 + d is d exactly for d ≥ 0.)
                 let inc = penalty + d;
-                let id = tree.push(s, c, base + inc, o as u8);
+                let id = if track {
+                    tree.push_tracked(s, c, base + inc, o as u8)
+                } else {
+                    tree.push(s, c, base + inc, o as u8)
+                };
                 next.push(id);
             }
         }
