@@ -372,8 +372,9 @@ impl Tree {
             }
             // Equal scores all the way up and disjoint paths (a common
             // ancestor would share the root): the walk would reach the
-            // roots and compare their locations. (A NaN score is never
-            // flat, so it takes the walk.)
+            // roots and compare their locations. (A node below a root whose
+            // score is NaN is never flat, since NaN equals nothing, so it
+            // takes the walk.)
             if FLAT {
                 let (ra, rb) = (self.flat_root[ia], self.flat_root[ib]);
                 if ra != NONE && rb != NONE && ra != rb {
