@@ -103,6 +103,14 @@ fn case() -> impl Strategy<Value = Case> {
     })
 }
 
+/// The turn bits of `route` at the threshold of `cfg` (the query's bits).
+fn turns_of(graph: &AreaGraph, route: &[u32], cfg: &SearchConfig) -> Vec<bool> {
+    route
+        .windows(2)
+        .map(|w| graph.turn_bit(w[0], w[1], cfg.turn_threshold_deg))
+        .collect()
+}
+
 fn route_of(graph: &AreaGraph, picks: &[usize]) -> Vec<u32> {
     let mut route = vec![(picks[0] % graph.len()) as u32];
     for &p in &picks[1..] {
@@ -167,7 +175,7 @@ proptest! {
         let graph = graph_of(&c);
         let features = features_of(&c);
         let route = route_of(&graph, &c.walk);
-        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let turns = turns_of(&graph, &route, &c.cfg);
         let q = Query { route: &route, turns: &turns };
         let cost = DescriptorCost::new(&features);
         let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
@@ -191,7 +199,7 @@ proptest! {
         let graph = graph_of(&c);
         let features = features_of(&c);
         let route = route_of(&graph, &c.walk);
-        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let turns = turns_of(&graph, &route, &c.cfg);
         let q = Query { route: &route, turns: &turns };
         let cost = DescriptorCost::new(&features);
         let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
@@ -211,7 +219,7 @@ proptest! {
         let n = c.yaw.len();
         let graph = graph_of(&c);
         let route = route_of(&graph, &c.walk);
-        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let turns = turns_of(&graph, &route, &c.cfg);
         let q = Query { route: &route, turns: &turns };
         let (want, want_tops) = brute_search_route(&graph, &ZeroCost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
@@ -294,7 +302,7 @@ proptest! {
     fn edge_costs_equal_brute_force(c in case()) {
         let graph = graph_of(&c);
         let route = route_of(&graph, &c.walk);
-        let turns: Vec<bool> = route.windows(2).map(|w| graph.turn_bit(w[0], w[1], c.cfg.turn_threshold_deg)).collect();
+        let turns = turns_of(&graph, &route, &c.cfg);
         let q = Query { route: &route, turns: &turns };
         let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &c.cfg, q);
         let sg = SearchGraph::new(&graph, route.len());
