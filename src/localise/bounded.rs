@@ -111,6 +111,39 @@ struct RowCache {
     units: Vec<f32>,
 }
 
+/// The largest row buffer kept for the next evaluation ([`SPARE_ROWS`]).
+const SPARE_ROWS_BYTES: usize = 128 << 20;
+
+/// The rows' buffer of the last evaluation that dropped its plan, for the
+/// next one. A fresh 44 MB buffer (Union Square) costs some 11 000 page
+/// faults, half of the rows' preparation; `yah eval` runs a dozen
+/// evaluations in one process.
+static SPARE_ROWS: std::sync::Mutex<Vec<u16>> = std::sync::Mutex::new(Vec::new());
+
+/// A buffer of `len` values for [`RowCache::rows`], the spare one if there
+/// is one. Its old values stay: every one is written before it is read.
+fn take_rows(len: usize) -> Vec<u16> {
+    let mut rows = std::mem::take(&mut *SPARE_ROWS.lock().unwrap_or_else(|e| e.into_inner()));
+    if rows.len() < len {
+        rows.resize(len, 0);
+    } else {
+        rows.truncate(len);
+    }
+    rows
+}
+
+impl Drop for RowCache {
+    fn drop(&mut self) {
+        if self.rows.capacity() * 2 > SPARE_ROWS_BYTES {
+            return;
+        }
+        let mut spare = SPARE_ROWS.lock().unwrap_or_else(|e| e.into_inner());
+        if spare.capacity() < self.rows.capacity() {
+            *spare = std::mem::take(&mut self.rows);
+        }
+    }
+}
+
 /// A row to share: of a query location, or (edge-cost models) of a pair of
 /// consecutive ones.
 enum RowJob {
@@ -504,20 +537,36 @@ impl<'a> BoundedPlan<'a> {
         if jobs.len().saturating_mul(n * 4) > ROW_CACHE_BYTES || 3 * jobs.len() > 2 * total {
             return self;
         }
-        let mut rows = vec![0u16; jobs.len() * n];
+        let mut rows = take_rows(jobs.len() * n);
         let mut units = vec![0f32; jobs.len()];
-        rows.par_chunks_mut(n)
-            .zip(&mut units)
-            .zip(&jobs)
+        // A few rows per task: a model may compute them together
+        // ([`RowBounds::rows`]).
+        const GROUP: usize = 4;
+        rows.par_chunks_mut(GROUP * n)
+            .zip(units.par_chunks_mut(GROUP))
+            .zip(jobs.par_chunks(GROUP))
             .for_each_init(
-                || (Vec::new(), Vec::new()),
-                |(tmp, etmp), ((out, unit), job)| {
-                    tmp.resize(n, 0.0);
-                    match *job {
-                        RowJob::Node(q) => self.rows.row(0, q, tmp),
-                        RowJob::Pair(qp, q) => self.edge_bound_row(1, (qp, q), etmp, tmp),
+                || (Vec::new(), Vec::new(), Vec::new()),
+                |(tmp, etmp, qs), ((out, units), jobs)| {
+                    tmp.resize(jobs.len() * n, 0.0);
+                    qs.clear();
+                    qs.extend(jobs.iter().map_while(|j| match *j {
+                        RowJob::Node(q) => Some(q),
+                        RowJob::Pair(..) => None,
+                    }));
+                    if qs.len() == jobs.len() {
+                        self.rows.rows(0, qs, tmp);
+                    } else {
+                        for (job, t) in jobs.iter().zip(tmp.chunks_mut(n)) {
+                            match *job {
+                                RowJob::Node(q) => self.rows.row(0, q, t),
+                                RowJob::Pair(qp, q) => self.edge_bound_row(1, (qp, q), etmp, t),
+                            }
+                        }
                     }
-                    *unit = quantise(tmp, out);
+                    for ((t, o), unit) in tmp.chunks(n).zip(out.chunks_mut(n)).zip(units) {
+                        *unit = quantise(t, o);
+                    }
                 },
             );
         self.cache = Some(RowCache {

@@ -184,10 +184,14 @@ struct FusedRows<'a> {
 
 impl RowBounds for FusedRows<'_> {
     fn row(&self, step: usize, q: u32, out: &mut [f32]) {
+        self.rows(step, &[q], out);
+    }
+
+    fn rows(&self, step: usize, qs: &[u32], out: &mut [f32]) {
         let mut part = vec![0f32; out.len()];
         out.fill(0.0);
         for (p, &s) in self.parts.iter().zip(&self.scales) {
-            p.row(step, q, &mut part);
+            p.rows(step, qs, &mut part);
             // Every term is ≥ 0; each f32 step loses at most 2^-24 relative,
             // so (1 - 1e-6) per term keeps a lower bound for up to dozens of parts.
             let w = (1.0 / s) as f32 * (1.0 - 1e-6);

@@ -203,6 +203,19 @@ pub trait RowBounds: Sync {
     /// the number of locations).
     fn row(&self, step: usize, q: u32, out: &mut [f32]);
 
+    /// [`RowBounds::row`] of each query location of `qs`, one after another
+    /// in `out` (`qs.len()` rows), bit for bit. A model may do them
+    /// together, faster.
+    fn rows(&self, step: usize, qs: &[u32], out: &mut [f32]) {
+        if qs.is_empty() {
+            return;
+        }
+        let n = out.len() / qs.len();
+        for (&q, o) in qs.iter().zip(out.chunks_mut(n)) {
+            self.row(step, q, o);
+        }
+    }
+
     /// Whether [`RowBounds::row`] ignores `step` (a query location's row is
     /// then the same at every step, so an evaluation can share it between
     /// routes).

@@ -83,12 +83,24 @@ impl<'a> EuclidRows<'a> {
     }
 }
 
+/// `|x|²` in `f64`, rounded to `f32`.
+fn sq_norm(x: &[f32]) -> f32 {
+    x.iter().map(|&a| f64::from(a) * f64::from(a)).sum::<f64>() as f32
+}
+
 impl RowBounds for EuclidRows<'_> {
     fn row(&self, _step: usize, q: u32, out: &mut [f32]) {
         let x = self.image.row(q as usize);
-        let nx = x.iter().map(|&a| f64::from(a) * f64::from(a)).sum::<f64>() as f32;
         let map = (&self.tmap[..], &self.norms[..]);
-        euclid(x, nx, map, self.n, out, (margin(x.len()), true));
+        euclid(x, sq_norm(x), map, self.n, out, (margin(x.len()), true));
+    }
+
+    fn rows(&self, _step: usize, qs: &[u32], out: &mut [f32]) {
+        let xs: Vec<&[f32]> = qs.iter().map(|&q| self.image.row(q as usize)).collect();
+        let nxs: Vec<f32> = xs.iter().map(|x| sq_norm(x)).collect();
+        let map = (&self.tmap[..], &self.norms[..]);
+        let rel = margin(self.image.dim);
+        euclid_many(&xs, &nxs, map, self.n, out, (rel, true));
     }
 
     fn step_free(&self) -> bool {
@@ -106,7 +118,7 @@ pub(crate) fn margin(dim: usize) -> f32 {
     }
 }
 
-dispatch!(euclid_rows, euclid_avx2, euclid_body, (x: &[f32], nx: f32, map: (&[f32], &[f32]), n: usize, out: &mut [f32], bound: (f32, bool)));
+dispatch!(euclid_rows, euclid_avx2, euclid_body, (x: &[f32], nx: f32, map: (&[f32], &[f32]), n: usize, span: (usize, usize), out: &mut [f32], bound: (f32, bool)));
 
 /// Lower bounds of the Euclidean distances (`root`) or squared distances
 /// from `x` (squared norm `nx`) to the `n` columns of `tmap` (dimension-major;
@@ -119,24 +131,51 @@ pub(crate) fn euclid(
     out: &mut [f32],
     (rel, root): (f32, bool),
 ) {
-    euclid_rows(x, nx, map, n, out, (rel, root));
+    euclid_rows(x, nx, map, n, (0, n), out, (rel, root));
 }
 
+/// Positions per block of [`euclid_many`]: the block's columns (16 kB at 16
+/// dimensions) stay in the core's first cache while every query reads them.
+const EUCLID_BLOCK: usize = 256;
+
+/// [`euclid`] of several queries `xs` (squared norms `nxs`), each into its
+/// `n` values of `out`, bit for bit. The positions go in blocks, each read
+/// for all queries at once: one query at a time streams the whole map
+/// (320 kB at 16 dimensions on Union Square) from the second cache per row.
+pub(crate) fn euclid_many(
+    xs: &[&[f32]],
+    nxs: &[f32],
+    map: (&[f32], &[f32]),
+    n: usize,
+    out: &mut [f32],
+    bound: (f32, bool),
+) {
+    for lo in (0..n).step_by(EUCLID_BLOCK) {
+        let hi = (lo + EUCLID_BLOCK).min(n);
+        for ((x, &nx), o) in xs.iter().zip(nxs).zip(out.chunks_mut(n)) {
+            euclid_rows(x, nx, map, n, (lo, hi), &mut o[lo..hi], bound);
+        }
+    }
+}
+
+/// [`euclid`] of the positions `span` (`lo..hi`) into `out` (`hi − lo`
+/// values).
 #[inline(always)]
 fn euclid_body(
     x: &[f32],
     nx: f32,
     (tmap, norms): (&[f32], &[f32]),
     n: usize,
+    (lo, hi): (usize, usize),
     out: &mut [f32],
     (rel, root): (f32, bool),
 ) {
-    let out = &mut out[..n];
+    let out = &mut out[..hi - lo];
     out.fill(0.0);
     let mut chunks = x.chunks_exact(4);
     let mut d = 0;
     for c in &mut chunks {
-        let col = |k: usize| &tmap[(d + k) * n..(d + k + 1) * n];
+        let col = |k: usize| &tmap[(d + k) * n + lo..(d + k) * n + hi];
         let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
         let (x0, x1, x2, x3) = (c[0], c[1], c[2], c[3]);
         for ((((o, &a), &b), &e), &f) in out.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
@@ -145,22 +184,23 @@ fn euclid_body(
         d += 4;
     }
     for &xd in chunks.remainder() {
-        let c0 = &tmap[d * n..(d + 1) * n];
+        let c0 = &tmap[d * n + lo..d * n + hi];
         for (o, &a) in out.iter_mut().zip(c0) {
             *o += xd * a;
         }
         d += 1;
     }
+    let norms = &norms[lo..hi];
     // Two loops, so that each vectorises.
     if root {
-        for (o, &ny) in out.iter_mut().zip(&norms[..n]) {
+        for (o, &ny) in out.iter_mut().zip(norms) {
             let s = nx + ny;
             let t = s - 2.0 * *o - rel * s;
             let t = if t > 0.0 { t } else { 0.0 };
             *o = t.sqrt() * (1.0 - 1e-6);
         }
     } else {
-        for (o, &ny) in out.iter_mut().zip(&norms[..n]) {
+        for (o, &ny) in out.iter_mut().zip(norms) {
             let s = nx + ny;
             let t = s - 2.0 * *o - rel * s;
             *o = if t > 0.0 { t * (1.0 - 1e-6) } else { 0.0 };
@@ -338,11 +378,53 @@ fn euclid_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
 
 #[cfg(test)]
 mod exact_tests {
-    use super::{euclid_exact_cols, euclid_exact_row, hamming_exact_cols, map_columns};
-    use crate::localise::golden::{Metric, step_cost};
+    use super::{EuclidRows, euclid_exact_cols, euclid_exact_row, hamming_exact_cols, map_columns};
+    use crate::localise::golden::{Descriptors, Metric, step_cost};
+    use crate::localise::search::RowBounds;
     use proptest::prelude::*;
 
     proptest! {
+        /// Several bound rows at once, by blocks of positions, are bit for
+        /// bit the rows one at a time, across block ends, and are lower
+        /// bounds of the exact costs.
+        #[test]
+        fn blocked_bound_rows_are_the_single_rows(
+            dim in 1usize..20,
+            n in 0usize..700,
+            queries in 1usize..6,
+            seed in any::<u64>(),
+        ) {
+            let mut s = seed | 1;
+            let mut next = || {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 7.0
+            };
+            let map = Descriptors { dim, data: (0..n * dim).map(|_| next()).collect() };
+            let image = Descriptors { dim, data: (0..queries * dim).map(|_| next()).collect() };
+            // A shuffled position order, as the bounded engine's layout.
+            let order: Vec<u32> = (0..n as u32).rev().collect();
+            let rows = EuclidRows::new(&image, &map, &order);
+            let qs: Vec<u32> = (0..queries as u32).collect();
+            let mut many = vec![f32::NAN; queries * n];
+            rows.rows(0, &qs, &mut many);
+            let mut one = vec![f32::NAN; n];
+            for (&q, got) in qs.iter().zip(many.chunks(n.max(1))) {
+                rows.row(0, q, &mut one);
+                for (p, (&g, &o)) in got.iter().zip(&one).enumerate() {
+                    prop_assert_eq!(g.to_bits(), o.to_bits(), "query {} position {}", q, p);
+                    let v = order[p] as usize;
+                    let exact = step_cost(
+                        Metric::Euclidean,
+                        image.row(q as usize),
+                        map.row(v),
+                    );
+                    prop_assert!(f64::from(g) <= exact, "{} > {}", g, exact);
+                }
+            }
+        }
+
         /// Whole rows are bit for bit the single costs, for any number of
         /// rows (full 32-row blocks and the rest) and any dimension.
         #[test]
