@@ -745,7 +745,13 @@ impl<'a> BoundedPlan<'a> {
     fn upper_bounds(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, len: usize) {
         let sg = self.sg;
         let graph = sg.graph;
-        let width = 2 * self.cfg.top;
+        // Exact integer costs (Hamming) tie heavily, and a beam of twice
+        // `top` often ends among ties above the `top`-th best: on Union
+        // Square's BSD a beam of six times `top` halves the pruned search
+        // (6.3 M candidates kept over the 500 routes, 3.6 M at 30, for 0.4
+        // M more beam nodes). Real-valued costs gain no more than the beam
+        // costs (ES: 0.54 M kept at 10, 0.39 M at 30, for 0.4 M more).
+        let width = if self.rows.exact() { 6 } else { 2 } * self.cfg.top;
         b.u.clear();
         b.walks.reset();
         b.exact.memo.reset();
