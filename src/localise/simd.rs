@@ -383,6 +383,17 @@ mod exact_tests {
     use crate::localise::search::RowBounds;
     use proptest::prelude::*;
 
+    /// Values in [−3.5, 3.5) from a xorshift generator seeded by `seed`.
+    fn values(seed: u64) -> impl FnMut() -> f32 {
+        let mut s = seed | 1;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 7.0
+        }
+    }
+
     proptest! {
         /// Several bound rows at once, by blocks of positions, are bit for
         /// bit the rows one at a time, across block ends, and are lower
@@ -394,13 +405,7 @@ mod exact_tests {
             queries in 1usize..6,
             seed in any::<u64>(),
         ) {
-            let mut s = seed | 1;
-            let mut next = || {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 7.0
-            };
+            let mut next = values(seed);
             let map = Descriptors { dim, data: (0..n * dim).map(|_| next()).collect() };
             let image = Descriptors { dim, data: (0..queries * dim).map(|_| next()).collect() };
             // A shuffled position order, as the bounded engine's layout.
@@ -433,13 +438,7 @@ mod exact_tests {
             rows in 0usize..80,
             seed in any::<u64>(),
         ) {
-            let mut s = seed | 1;
-            let mut next = || {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 7.0
-            };
+            let mut next = values(seed);
             let map: Vec<f32> = (0..rows * dim).map(|_| next()).collect();
             let x: Vec<f32> = (0..dim).map(|_| next()).collect();
             let cols = map_columns(&map, dim);
