@@ -747,10 +747,11 @@ impl<'a> BoundedPlan<'a> {
         let graph = sg.graph;
         // Exact integer costs (Hamming) tie heavily, and a beam of twice
         // `top` often ends among ties above the `top`-th best: on Union
-        // Square's BSD a beam of six times `top` halves the pruned search
-        // (6.3 M candidates kept over the 500 routes, 3.6 M at 30, for 0.4
-        // M more beam nodes). Real-valued costs gain no more than the beam
-        // costs (ES: 0.54 M kept at 10, 0.39 M at 30, for 0.4 M more).
+        // Square's BSD a beam of six times `top` keeps 43 % fewer candidates
+        // in the pruned search (6.3 M over the 500 routes at 10, 3.6 M at
+        // 30, for 0.4 M more beam nodes). Real-valued costs gain no more
+        // than the beam costs (ES: 0.54 M kept at 10, 0.39 M at 30, for 0.4
+        // M more).
         let width = if self.rows.exact() { 6 } else { 2 } * self.cfg.top;
         b.u.clear();
         b.walks.reset();
