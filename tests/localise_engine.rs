@@ -12,9 +12,10 @@ use yah::localise::brute::brute_search_route;
 use yah::localise::cost::{DescriptorCost, FusedCost, ZeroCost};
 use yah::localise::golden::{AreaGraph, Descriptors, FeaturePair, Location, Metric};
 use yah::localise::search::{
-    CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route,
-    search_route_with,
+    CostModel, EdgeRows, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route,
+    search_route_prefixed, search_route_with,
 };
+use yah::localise::straight::StraightForest;
 
 /// A random area: successor lists, yaw, integer descriptors, and a route
 /// (random walk without revisits; may be cut short by a dead end).
@@ -161,6 +162,26 @@ fn features_of(c: &Case) -> FeaturePair {
     }
 }
 
+/// The ordered top candidates (paths) at each length.
+type Tops = Vec<Vec<Vec<u32>>>;
+
+/// Under the hard turn constraint, the tree engine with the straight prefix
+/// on a [`StraightForest`] (whatever is kept, so that its culling is tested
+/// too): its ranks and ordered top-k, or `None` under another turn mode.
+fn with_forest(
+    sg: &SearchGraph<'_>,
+    cost: &dyn CostModel,
+    rows: Option<&dyn EdgeRows>,
+    cfg: &SearchConfig,
+    q: Query<'_>,
+) -> Option<(Vec<u8>, Tops)> {
+    let forest = StraightForest::new(sg, cfg)?;
+    let mut ws = Workspace::default();
+    ws.record_tops = true;
+    let ranks = search_route_prefixed(sg, cost, rows, Some(&forest), cfg, q, &mut ws);
+    Some((ranks, ws.tops))
+}
+
 /// Bounded-engine cases run and how many fell back to the tree engine.
 static BOUNDED_RUNS: AtomicUsize = AtomicUsize::new(0);
 static BOUNDED_FALLBACKS: AtomicUsize = AtomicUsize::new(0);
@@ -207,9 +228,13 @@ proptest! {
         let mut ws = Workspace::default();
         ws.record_tops = true;
         let got = search_route(&sg, &cost, &c.cfg, q, &mut ws);
-        prop_assert_eq!(got, want, "ranks, n={}", n);
+        prop_assert_eq!(&got, &want, "ranks, n={}", n);
         // The whole ordered top-k, not just the ranks: this pins the tie order.
         prop_assert_eq!(&ws.tops, &want_tops, "top candidates, n={}", n);
+        if let Some((got, tops)) = with_forest(&sg, &cost, None, &c.cfg, q) {
+            prop_assert_eq!(got, want, "forest ranks, n={}", n);
+            prop_assert_eq!(&tops, &want_tops, "forest top candidates, n={}", n);
+        }
     }
 
     /// Every cost 0 (the turn-only baseline): all candidates tie, and the
@@ -228,6 +253,10 @@ proptest! {
         let got = search_route(&sg, &ZeroCost, &c.cfg, q, &mut ws);
         prop_assert_eq!(got, want.clone(), "tree ranks, n={}", n);
         prop_assert_eq!(&ws.tops, &want_tops, "tree top candidates, n={}", n);
+        if let Some((got, tops)) = with_forest(&sg, &ZeroCost, None, &c.cfg, q) {
+            prop_assert_eq!(got, want.clone(), "forest ranks, n={}", n);
+            prop_assert_eq!(&tops, &want_tops, "forest top candidates, n={}", n);
+        }
         if let Some(plan) = BoundedPlan::new(&sg, &ZeroCost, &c.cfg) {
             let got = plan.search_route(q, &mut ws);
             prop_assert_eq!(got, want, "bounded ranks, n={}", n);
@@ -315,8 +344,14 @@ proptest! {
         let (from, to) = sg.csr_edges();
         let rows = EdgeTieCost.edge_rows(&from, &to);
         let got = search_route_with(&sg, &EdgeTieCost, Some(rows.as_ref()), &c.cfg, q, &mut ws);
-        prop_assert_eq!(got, want, "edge rows");
+        prop_assert_eq!(&got, &want, "edge rows");
         prop_assert_eq!(&ws.tops, &want_tops, "edge rows, top candidates");
+        for rows in [None, Some(rows.as_ref())] {
+            if let Some((got, tops)) = with_forest(&sg, &EdgeTieCost, rows, &c.cfg, q) {
+                prop_assert_eq!(&got, &want, "forest ranks");
+                prop_assert_eq!(&tops, &want_tops, "forest top candidates");
+            }
+        }
         let all = SearchConfig { keep_pct: 100.0, ..c.cfg };
         let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &all, q);
         let plan = BoundedPlan::new(&sg, &EdgeTieCost, &all).expect("keep 100 uses the bounded engine");
@@ -459,4 +494,55 @@ proptest! {
             }
         }
     }
+}
+
+/// The straight prefix hands its candidates to the tree engine at the
+/// query's first turn with the revisit rule applied: on a triangle `a → b
+/// → c → a` whose last edge turns, the straight path `a b c` must not turn
+/// back onto `a`. (Random cases seldom build such a triangle.)
+#[test]
+fn forest_hand_over_keeps_the_revisit_rule() {
+    // a, b, c, d; c → d turns too, so the route a b c d has bits 0 0 1.
+    let yaw = [0, 80, 160, 270];
+    let succ = vec![vec![1], vec![2], vec![0, 3], vec![]];
+    let c = Case {
+        succ,
+        yaw: yaw.to_vec(),
+        image: vec![0.0, 1.0, 2.0, 3.0],
+        map: vec![0.0, 1.0, 2.0, 3.0],
+        hamming: false,
+        walk: vec![0, 0, 0, 1],
+        cfg: SearchConfig {
+            turns: TurnMode::Hard,
+            turn_threshold_deg: 90.0,
+            ..SearchConfig::default()
+        },
+    };
+    let graph = graph_of(&c);
+    let features = FeaturePair {
+        name: "t".into(),
+        image: Descriptors {
+            dim: 1,
+            data: c.image.clone(),
+        },
+        map: Descriptors {
+            dim: 1,
+            data: c.map.clone(),
+        },
+        metric: Metric::Euclidean,
+    };
+    let route = vec![0, 1, 2, 3];
+    let turns = turns_of(&graph, &route, &c.cfg);
+    assert_eq!(turns, [false, false, true]);
+    let q = Query {
+        route: &route,
+        turns: &turns,
+    };
+    let cost = DescriptorCost::new(&features);
+    let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
+    assert_eq!(want_tops[3], [vec![0, 1, 2, 3]], "the reference's one path");
+    let sg = SearchGraph::new(&graph, route.len());
+    let (got, tops) = with_forest(&sg, &cost, None, &c.cfg, q).expect("hard turns");
+    assert_eq!(got, want);
+    assert_eq!(tops, want_tops);
 }

@@ -19,6 +19,7 @@ pub mod results;
 pub mod search;
 pub mod simd;
 pub mod simulate;
+pub mod straight;
 pub mod var;
 
 use rayon::prelude::*;
@@ -27,7 +28,10 @@ use bounded::BoundedPlan;
 use cost::DescriptorCost;
 use golden::{AreaGraph, FeaturePair, GoldenArea, Routes, TurnBits};
 use results::RouteRanks;
-use search::{CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route_with};
+use search::{
+    CostModel, Query, SearchConfig, SearchGraph, TurnMode, Workspace, search_route_prefixed,
+};
+use straight::StraightForest;
 
 /// Searches every route of `routes` (in parallel) and returns their ranks.
 ///
@@ -80,7 +84,7 @@ pub fn localise_engine(
     method: &str,
     engine: Engine,
 ) -> RouteRanks {
-    let (plan, edge_rows) = engines(sg, routes, cost, cfg, engine);
+    let (plan, edge_rows, forest) = engines(sg, routes, cost, cfg, engine);
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -91,7 +95,10 @@ pub fn localise_engine(
             let q = Query { route, turns: bits };
             let out = with_workspace(|ws| match &plan {
                 Some(p) => p.search_route(q, ws),
-                None => search_route_with(sg, cost, edge_rows.as_deref(), cfg, q, ws),
+                None => {
+                    let (rows, forest) = (edge_rows.as_deref(), forest.as_ref());
+                    search_route_prefixed(sg, cost, rows, forest, cfg, q, ws)
+                }
             });
             bar.inc(1);
             out
@@ -132,7 +139,10 @@ fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
 }
 
 /// The prepared engines of one evaluation: the bounded plan where `engine`
-/// picks it, else the tree engine's edge rows (for an edge-cost model).
+/// picks it, else the tree engine's edge rows (for an edge-cost model) and,
+/// unless `engine` is the plain tree engine, the straight prefix where it
+/// applies ([`StraightForest`]: the hard turn constraint, nothing culled).
+#[allow(clippy::type_complexity)]
 fn engines<'a>(
     sg: &'a SearchGraph<'a>,
     routes: &Routes,
@@ -142,6 +152,7 @@ fn engines<'a>(
 ) -> (
     Option<BoundedPlan<'a>>,
     Option<Box<dyn search::EdgeRows + 'a>>,
+    Option<StraightForest>,
 ) {
     let plan = match engine {
         // With the hard turn constraint the candidate set is small anyway
@@ -154,7 +165,12 @@ fn engines<'a>(
     }
     .map(|p| p.share_rows(&routes.routes));
     let edge_rows = tree_edge_rows(sg, cost, plan.is_none());
-    (plan, edge_rows)
+    // Under culling few candidates remain after a few steps, and the tree
+    // holds only those, where the forest would score every straight path.
+    let forest = (plan.is_none() && engine != Engine::Tree && cfg.keep_pct >= 100.0)
+        .then(|| StraightForest::new(sg, cfg))
+        .flatten();
+    (plan, edge_rows, forest)
 }
 
 /// An edge-cost model's rows of every edge, prepared once for the tree
@@ -182,7 +198,7 @@ pub fn top1_paths(
     // The engine `localise` itself would run: the bounded engine under the
     // hard turn constraint took most of a calibrated `--method ar --turns`
     // run.
-    let (plan, edge_rows) = engines(sg, routes, cost, cfg, Engine::Auto);
+    let (plan, edge_rows, forest) = engines(sg, routes, cost, cfg, Engine::Auto);
     routes
         .routes
         .par_iter()
@@ -194,7 +210,10 @@ pub fn top1_paths(
                 ws.record_tops = true;
                 match &plan {
                     Some(p) => p.search_route(q, ws),
-                    None => search_route_with(sg, cost, edge_rows.as_deref(), cfg, q, ws),
+                    None => {
+                        let (rows, forest) = (edge_rows.as_deref(), forest.as_ref());
+                        search_route_prefixed(sg, cost, rows, forest, cfg, q, ws)
+                    }
                 };
                 ws.record_tops = false;
                 ws.tops

@@ -14,6 +14,7 @@ use std::cmp::Ordering;
 
 use super::bounded::Layout;
 use super::golden::{AreaGraph, turn_angle};
+use super::straight::{ForestWs, PrefixBufs, StraightForest};
 
 /// How the turn bits enter the search.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -581,12 +582,8 @@ pub struct Workspace {
     pub(crate) tree: Tree,
     cur: Vec<u32>,
     next: Vec<u32>,
-    /// Per-step memo of step costs, by location.
-    costs: StepMemo,
-    /// A whole step's costs, by location (see [`DENSE_ROW_SHARE`]).
-    row: Vec<f64>,
-    /// Per-step memo of edge costs, by CSR edge index.
-    edge_memo: StepMemo,
+    /// One step's costs ([`StepCosts`]).
+    steps: StepBufs,
     /// When set, the top candidates' paths at every length are kept in
     /// [`Workspace::tops`] (for tests and inspection; slower).
     pub record_tops: bool,
@@ -594,6 +591,120 @@ pub struct Workspace {
     pub tops: Vec<Vec<Vec<u32>>>,
     /// Buffers of the bounded engine.
     pub(crate) bounded: super::bounded::BoundedWs,
+    /// Buffers of the straight prefix ([`StraightForest`]).
+    forest: ForestWs,
+}
+
+/// The buffers one step's costs are kept in.
+#[derive(Default)]
+pub(crate) struct StepBufs {
+    /// A whole step's costs, by location or CSR edge (see
+    /// [`DENSE_ROW_SHARE`]).
+    pub(crate) row: Vec<f64>,
+    /// Per-step memo of step costs, by location.
+    costs: StepMemo,
+    /// Per-step memo of edge costs, by CSR edge index.
+    edge_memo: StepMemo,
+}
+
+/// Where one extension step takes its costs from (each gives the same
+/// values).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum StepSource {
+    /// A whole row of edge costs ([`EdgeRows`]).
+    EdgeRow,
+    /// Edge costs one by one, memoised.
+    EdgeMemo,
+    /// A whole row of location costs.
+    Row,
+    /// Location costs one by one, memoised.
+    Memo,
+}
+
+/// The costs of one extension step `m ≥ 1` of a query (into its location
+/// `m`): from a whole row where the step reaches many locations or edges,
+/// else computed one by one and memoised.
+pub(crate) struct StepCosts<'c> {
+    src: StepSource,
+    sg: &'c SearchGraph<'c>,
+    cost: &'c dyn CostModel,
+    m: usize,
+    q_prev: u32,
+    q: u32,
+}
+
+impl<'c> StepCosts<'c> {
+    /// Prepares step `m` for `reach` candidates to extend: fills the row or
+    /// starts the memo in `bufs`.
+    pub(crate) fn prepare(
+        sg: &'c SearchGraph<'c>,
+        cost: &'c dyn CostModel,
+        edge_rows: Option<&dyn EdgeRows>,
+        query: Query<'_>,
+        m: usize,
+        reach: usize,
+        bufs: &mut StepBufs,
+    ) -> StepCosts<'c> {
+        let graph = sg.graph;
+        let n = graph.len();
+        let (q_prev, q) = (query.route[m - 1], query.route[m]);
+        let edge = cost.edge_costs();
+        // Where candidates reach a good part of the locations (the first
+        // steps under culling), one whole row costs less than scoring them
+        // one by one.
+        let dense = !edge && reach * DENSE_ROW_SHARE >= n;
+        let edge_rows = edge_rows.filter(|_| reach * DENSE_EDGE_SHARE >= graph.edge_count());
+        let src = if let (true, Some(rows)) = (edge, edge_rows) {
+            bufs.row.resize(graph.edge_count(), 0.0);
+            rows.row(m, q_prev, q, &mut bufs.row);
+            StepSource::EdgeRow
+        } else if edge {
+            // Many candidates share their last edge: score each edge once.
+            bufs.edge_memo.start(graph.edge_count());
+            StepSource::EdgeMemo
+        } else if dense {
+            full_row(cost, m, q, &mut bufs.row, n);
+            StepSource::Row
+        } else {
+            bufs.costs.start(n);
+            StepSource::Memo
+        };
+        StepCosts {
+            src,
+            sg,
+            cost,
+            m,
+            q_prev,
+            q,
+        }
+    }
+
+    /// The cost of the step `v → s`, `s` the `o`-th successor of `v`.
+    #[inline]
+    pub(crate) fn get(&self, bufs: &mut StepBufs, v: u32, o: usize, s: u32) -> f64 {
+        match self.src {
+            StepSource::EdgeRow => bufs.row[self.sg.edge_start[v as usize] as usize + o],
+            StepSource::EdgeMemo => {
+                let e = self.sg.edge_start[v as usize] as usize + o;
+                bufs.edge_memo
+                    .get_or(e, || self.cost.edge_cost(self.m, self.q_prev, self.q, v, s))
+            }
+            StepSource::Row => bufs.row[s as usize],
+            StepSource::Memo => bufs
+                .costs
+                .get_or(s as usize, || self.cost.cost(self.m, self.q, s)),
+        }
+    }
+
+    /// The whole row, if the step has one, and whether it is by CSR edge
+    /// (else by location).
+    pub(crate) fn dense<'r>(&self, bufs: &'r StepBufs) -> Option<(&'r [f64], bool)> {
+        match self.src {
+            StepSource::EdgeRow => Some((&bufs.row, true)),
+            StepSource::Row => Some((&bufs.row, false)),
+            StepSource::EdgeMemo | StepSource::Memo => None,
+        }
+    }
 }
 
 impl Tree {
@@ -617,7 +728,7 @@ const DENSE_ROW_SHARE: usize = 4;
 
 /// Step `step`'s cost of every location into `row` (`n` values), by
 /// [`CostModel::cost_row`] or, should that give another length, one by one.
-fn full_row(cost: &dyn CostModel, step: usize, q: u32, row: &mut Vec<f64>, n: usize) {
+pub(crate) fn full_row(cost: &dyn CostModel, step: usize, q: u32, row: &mut Vec<f64>, n: usize) {
     cost.cost_row(step, q, row, n);
     if row.len() != n {
         row.clear();
@@ -655,17 +766,31 @@ pub fn search_route_with(
     query: Query<'_>,
     ws: &mut Workspace,
 ) -> Vec<Rank> {
+    search_route_prefixed(sg, cost, edge_rows, None, cfg, query, ws)
+}
+
+/// [`search_route_with`], running the lengths a query goes straight on
+/// `forest` ([`StraightForest::new`] of `sg` and `cfg`) where given: the
+/// same ranks and top candidates, faster under the hard turn constraint.
+pub fn search_route_prefixed(
+    sg: &SearchGraph<'_>,
+    cost: &dyn CostModel,
+    edge_rows: Option<&dyn EdgeRows>,
+    forest: Option<&StraightForest>,
+    cfg: &SearchConfig,
+    query: Query<'_>,
+    ws: &mut Workspace,
+) -> Vec<Rank> {
     let graph = sg.graph;
     let len = query.route.len();
     let Workspace {
         tree,
         cur,
         next,
-        costs,
-        row,
-        edge_memo,
+        steps,
         record_tops,
         tops,
+        forest: fw,
         ..
     } = ws;
     tops.clear();
@@ -678,16 +803,36 @@ pub fn search_route_with(
         return ranks;
     }
     let n = graph.len();
-    full_row(cost, 0, query.route[0], row, n);
-    for (v, &c) in row.iter().enumerate() {
-        cur.push(if track {
-            tree.push_tracked(v as u32, NONE, c, 0)
-        } else {
-            tree.push(v as u32, NONE, c, 0)
-        });
-    }
+    let first = match forest {
+        Some(f) => f.search_prefix(
+            sg,
+            cost,
+            edge_rows,
+            cfg,
+            query,
+            PrefixBufs {
+                fw,
+                tree,
+                cur,
+                steps,
+                ranks: &mut ranks,
+                tops: record_tops.then_some(tops),
+            },
+        ),
+        None => {
+            full_row(cost, 0, query.route[0], &mut steps.row, n);
+            for (v, &c) in steps.row.iter().enumerate() {
+                cur.push(if track {
+                    tree.push_tracked(v as u32, NONE, c, 0)
+                } else {
+                    tree.push(v as u32, NONE, c, 0)
+                });
+            }
+            1
+        }
+    };
     let mut top: Vec<u32> = Vec::with_capacity(cfg.top);
-    for m in 1..=len {
+    for m in first..=len {
         cull(tree, cur, cfg.kept(cur.len()));
         select_top(tree, cur, cfg.top, &mut top);
         let rank = top
@@ -703,23 +848,7 @@ pub fn search_route_with(
         }
         // Extend into step m+1, with its turn rule and cost applied at once.
         let qbit = query.turns.get(m - 1).copied();
-        let edge = cost.edge_costs();
-        // Where candidates reach a good part of the locations (the first
-        // steps under culling), one whole row costs less than scoring them
-        // one by one.
-        let dense = !edge && cur.len() * DENSE_ROW_SHARE >= n;
-        let edge_rows = edge_rows.filter(|_| cur.len() * DENSE_EDGE_SHARE >= graph.edge_count());
-        if let (true, Some(rows)) = (edge, edge_rows) {
-            row.resize(graph.edge_count(), 0.0);
-            rows.row(m, query.route[m - 1], query.route[m], row);
-        } else if edge {
-            // Many candidates share their last edge: score each edge once.
-            edge_memo.start(graph.edge_count());
-        } else if dense {
-            full_row(cost, m, query.route[m], row, n);
-        } else {
-            costs.start(graph.len());
-        }
+        let step = StepCosts::prepare(sg, cost, edge_rows, query, m, cur.len(), steps);
         next.clear();
         for &c in cur.iter() {
             let ci = c as usize;
@@ -729,18 +858,7 @@ pub fn search_route_with(
                 let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
                     continue;
                 };
-                let d = if edge && edge_rows.is_some() {
-                    row[sg.edge_start[v as usize] as usize + o]
-                } else if edge {
-                    let e = sg.edge_start[v as usize] as usize + o;
-                    edge_memo.get_or(e, || {
-                        cost.edge_cost(m, query.route[m - 1], query.route[m], v, s)
-                    })
-                } else if dense {
-                    row[s as usize]
-                } else {
-                    costs.get_or(s as usize, || cost.cost(m, query.route[m], s))
-                };
+                let d = step.get(steps, v, o, s);
                 // (IEEE addition is commutative, so this equals the reference's
                 // `inc += p`; with no penalty, 0 + d is d exactly for d ≥ 0.)
                 let inc = penalty + d;

@@ -1,0 +1,455 @@
+//! The hard turn constraint's straight prefix, listed once for every route.
+//!
+//! Under the authors' hard constraint (`--turns`), a candidate survives a
+//! step only if its turn bit equals the query's. Most query steps go
+//! straight (bit 0), and until a query first turns, its candidates are the
+//! same paths for every route: the simple paths whose every step goes
+//! straight, less the few the culling formula's floor quirk drops. On
+//! Union Square at 30° half the routes first turn by step 9, and these
+//! prefixes hold 94 % of the tree engine's candidates.
+//!
+//! A [`StraightForest`] lists those paths once per evaluation, level by
+//! level (level `i`: paths of `i + 1` locations) in the authors' generation
+//! order. A route then only scores each level (one pass: parent score plus
+//! step cost), culls and selects its top-k there, and hands the candidates
+//! of its first turning step to the tree engine
+//! ([`super::search::search_route_prefixed`]), which goes on as before.
+//! The ranks and top candidates are exactly the tree engine's.
+
+use std::cmp::Ordering;
+
+use super::search::{
+    CostModel, EdgeRows, NONE, Query, Rank, SearchConfig, SearchGraph, StepBufs, StepCosts, Tree,
+    TurnMode, full_row, turn_rule,
+};
+
+/// The most nodes a forest holds (13 bytes each); a route goes on in the
+/// tree engine below the deepest level kept.
+const FOREST_NODES: usize = 4 << 20;
+
+/// The straight simple paths of a graph under one turn threshold (see the
+/// module documentation).
+pub struct StraightForest {
+    levels: Vec<Level>,
+}
+
+/// The paths of one length, in generation order: by parent (an index into
+/// the level above, non-decreasing), then by successor order.
+#[derive(Default)]
+struct Level {
+    /// Unused at level 0.
+    parent: Vec<u32>,
+    loc: Vec<u32>,
+    /// The successor number of the last step (the tree's `ord`).
+    ord: Vec<u8>,
+    /// The CSR edge of the last step (unused at level 0).
+    edge: Vec<u32>,
+}
+
+/// A route's buffers for the forest (kept in the search workspace).
+#[derive(Default)]
+pub(crate) struct ForestWs {
+    /// Each level's scores, for the levels the route covers.
+    score: Vec<Vec<f64>>,
+    /// Whether culling has dropped anything; then `dead` flags the current
+    /// level's dropped nodes (and their descendants).
+    any_dead: bool,
+    dead: Vec<bool>,
+    dead_next: Vec<bool>,
+    /// Scratch: a level's live nodes, for culling; the top-k.
+    alive: Vec<u32>,
+    top: Vec<u32>,
+    /// Per level, the node last copied into the tree and its tree id.
+    last: Vec<(u32, u32)>,
+}
+
+impl StraightForest {
+    /// Lists the straight paths of `sg` up to its route length, or `None`
+    /// unless `cfg` is the hard turn constraint.
+    pub fn new(sg: &SearchGraph<'_>, cfg: &SearchConfig) -> Option<StraightForest> {
+        let graph = sg.graph();
+        let n = graph.len();
+        if cfg.turns != TurnMode::Hard || n == 0 || sg.max_len() == 0 {
+            return None;
+        }
+        let mut levels = vec![Level {
+            parent: vec![NONE; n],
+            loc: (0..n as u32).collect(),
+            ord: vec![0; n],
+            edge: vec![NONE; n],
+        }];
+        let mut total = n;
+        for i in 1..sg.max_len() {
+            let prev = &levels[i - 1];
+            let mut next = Level::default();
+            for (j, &v) in prev.loc.iter().enumerate() {
+                let e0 = sg.edge_start[v as usize] as usize;
+                for (o, &s) in graph.successors(v).iter().enumerate() {
+                    let rule = sg.rules[e0 + o];
+                    if turn_rule(cfg, rule.turn_deg, Some(false)).is_none() {
+                        continue;
+                    }
+                    // The revisit rule of `SearchGraph::step_penalty` (a node
+                    // of level i − 1 has i locations).
+                    if (rule.back_dist as usize) < i && on_path(&levels, i - 1, j as u32, s) {
+                        continue;
+                    }
+                    next.parent.push(j as u32);
+                    next.loc.push(s);
+                    next.ord.push(o as u8);
+                    next.edge.push((e0 + o) as u32);
+                }
+            }
+            total += next.loc.len();
+            if next.loc.is_empty() || total > FOREST_NODES {
+                break;
+            }
+            levels.push(next);
+        }
+        Some(StraightForest { levels })
+    }
+
+    /// How many nodes the forest holds.
+    pub fn nodes(&self) -> usize {
+        self.levels.iter().map(|l| l.loc.len()).sum()
+    }
+
+    /// How many leading lengths of `query` the forest covers: while the
+    /// query goes straight (bit 0; a missing bit is no constraint) and the
+    /// forest has the level.
+    fn prefix_len(&self, query: Query<'_>) -> usize {
+        let len = query.route.len();
+        let mut m = 1;
+        while m < len && m < self.levels.len() && query.turns.get(m - 1) == Some(&false) {
+            m += 1;
+        }
+        m
+    }
+
+    /// Runs lengths `1..=M` of the tree engine's search on the forest
+    /// (`M`: [`Self::prefix_len`]), pushing their ranks (and, if recorded,
+    /// top candidates). Unless the route ends there, the candidates of
+    /// length `M + 1` are then put in `tree` and `cur` for the tree engine,
+    /// and `M + 1` is returned; otherwise `len + 1`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn search_prefix(
+        &self,
+        sg: &SearchGraph<'_>,
+        cost: &dyn CostModel,
+        edge_rows: Option<&dyn EdgeRows>,
+        cfg: &SearchConfig,
+        query: Query<'_>,
+        bufs: PrefixBufs<'_>,
+    ) -> usize {
+        let PrefixBufs {
+            fw,
+            tree,
+            cur,
+            steps,
+            ranks,
+            mut tops,
+        } = bufs;
+        let n = sg.graph().len();
+        let len = query.route.len();
+        let big_m = self.prefix_len(query);
+        if fw.score.len() < big_m {
+            fw.score.resize_with(big_m, Vec::new);
+        }
+        fw.any_dead = false;
+        // Every cost 0 (the turn-only baseline): all scores tie, and the
+        // order is the generation order.
+        let flat = cost.all_zero();
+        let mut alive = n;
+        for m in 1..=big_m {
+            let i = m - 1;
+            let lv = &self.levels[i];
+            if i == 0 {
+                full_row(cost, 0, query.route[0], &mut fw.score[0], n);
+            } else {
+                let (done, rest) = fw.score.split_at_mut(i);
+                let (prev, out) = (&done[i - 1], &mut rest[0]);
+                out.resize(lv.loc.len(), 0.0);
+                let step = StepCosts::prepare(sg, cost, edge_rows, query, i, alive, steps);
+                // (With no penalty, `base + (0 + d)` is the tree engine's sum.)
+                match step.dense(steps) {
+                    Some((r, false)) => {
+                        for ((o, &p), &l) in out.iter_mut().zip(&lv.parent).zip(&lv.loc) {
+                            *o = prev[p as usize] + (0.0 + r[l as usize]);
+                        }
+                    }
+                    Some((r, true)) => {
+                        for ((o, &p), &e) in out.iter_mut().zip(&lv.parent).zip(&lv.edge) {
+                            *o = prev[p as usize] + (0.0 + r[e as usize]);
+                        }
+                    }
+                    None => {
+                        let up = &self.levels[i - 1].loc;
+                        for (j, o) in out.iter_mut().enumerate() {
+                            let p = lv.parent[j] as usize;
+                            let d = step.get(steps, up[p], lv.ord[j] as usize, lv.loc[j]);
+                            *o = prev[p] + (0.0 + d);
+                        }
+                    }
+                }
+                alive = lv.loc.len();
+                if fw.any_dead {
+                    fw.dead_next.clear();
+                    fw.dead_next
+                        .extend(lv.parent.iter().map(|&p| fw.dead[p as usize]));
+                    std::mem::swap(&mut fw.dead, &mut fw.dead_next);
+                    alive = fw.dead.iter().filter(|&&d| !d).count();
+                }
+            }
+            let keep = cfg.kept(alive);
+            if keep < alive {
+                self.cull(i, fw, keep, flat);
+                alive = keep;
+            }
+            self.select_top(i, fw, cfg.top, flat);
+            let rank = fw
+                .top
+                .iter()
+                .position(|&j| self.matches(i, j, query.route, m, cfg.window))
+                .map_or(0, |k| (k + 1) as Rank);
+            ranks.push(rank);
+            if let Some(tops) = tops.as_deref_mut() {
+                tops.push(fw.top.iter().map(|&j| self.path(i, j)).collect());
+            }
+            if m == len {
+                return len + 1;
+            }
+        }
+        // Into length M + 1, by the tree engine's rule.
+        let i = big_m - 1;
+        let lv = &self.levels[i];
+        let qbit = query.turns.get(i).copied();
+        let step = StepCosts::prepare(sg, cost, edge_rows, query, big_m, alive, steps);
+        tree.clear();
+        tree.track_flat = flat;
+        cur.clear();
+        fw.last.clear();
+        fw.last.resize(big_m, (NONE, NONE));
+        for (j, &v) in lv.loc.iter().enumerate() {
+            if fw.any_dead && fw.dead[j] {
+                continue;
+            }
+            let base = fw.score[i][j];
+            let e0 = sg.edge_start[v as usize] as usize;
+            let mut parent = NONE;
+            for (o, &s) in sg.graph().successors(v).iter().enumerate() {
+                let rule = sg.rules[e0 + o];
+                let Some(penalty) = turn_rule(cfg, rule.turn_deg, qbit) else {
+                    continue;
+                };
+                if (rule.back_dist as usize) < big_m && on_path(&self.levels, i, j as u32, s) {
+                    continue;
+                }
+                if parent == NONE {
+                    parent = self.materialise(i, j as u32, &fw.score, &mut fw.last, tree);
+                }
+                let d = step.get(steps, v, o, s);
+                cur.push(push(tree, s, parent, base + (penalty + d), o as u8));
+            }
+        }
+        big_m + 1
+    }
+
+    /// The authors' order of nodes `a` and `b` of level `i`: as
+    /// [`Tree::cmp`]. Generation order is that order among equal scores
+    /// (parents are non-decreasing), so a walk that ties up to a common
+    /// ancestor or the roots ends in it.
+    fn cmp(&self, score: &[Vec<f64>], i: usize, a: u32, b: u32, flat: bool) -> Ordering {
+        if flat {
+            return a.cmp(&b);
+        }
+        let (mut x, mut y, mut l) = (a, b, i);
+        loop {
+            if x == y {
+                return a.cmp(&b);
+            }
+            match score[l][x as usize].partial_cmp(&score[l][y as usize]) {
+                Some(Ordering::Equal) | None => {}
+                Some(o) => return o,
+            }
+            if l == 0 {
+                return a.cmp(&b);
+            }
+            let parent = &self.levels[l].parent;
+            x = parent[x as usize];
+            y = parent[y as usize];
+            l -= 1;
+        }
+    }
+
+    /// Drops all but the `keep` best live nodes of level `i`.
+    fn cull(&self, i: usize, fw: &mut ForestWs, keep: usize, flat: bool) {
+        let len = self.levels[i].loc.len();
+        if !fw.any_dead {
+            fw.any_dead = true;
+            fw.dead.clear();
+            fw.dead.resize(len, false);
+        }
+        fw.alive.clear();
+        fw.alive
+            .extend((0..len as u32).filter(|&j| !fw.dead[j as usize]));
+        if keep > 0 {
+            let score = &fw.score;
+            fw.alive
+                .select_nth_unstable_by(keep - 1, |&a, &b| self.cmp(score, i, a, b, flat));
+        }
+        for &j in &fw.alive[keep..] {
+            fw.dead[j as usize] = true;
+        }
+    }
+
+    /// The `k` best live nodes of level `i`, best first, into `fw.top` (as
+    /// [`super::search::select_top`]).
+    fn select_top(&self, i: usize, fw: &mut ForestWs, k: usize, flat: bool) {
+        let ForestWs {
+            score,
+            any_dead,
+            dead,
+            top,
+            ..
+        } = fw;
+        top.clear();
+        if k == 0 {
+            return;
+        }
+        let sc = &score[i];
+        if flat {
+            // All tie: the first k live nodes.
+            top.extend(
+                (0..sc.len() as u32)
+                    .filter(|&j| !*any_dead || !dead[j as usize])
+                    .take(k),
+            );
+            return;
+        }
+        // Candidates above the k-th best score so far are out; most are, so
+        // blocks of them are passed over with one vectorised test.
+        let mut thr = f64::INFINITY;
+        const BLOCK: usize = 8;
+        for (b, block) in sc.chunks(BLOCK).enumerate() {
+            if block.iter().all(|&x| x > thr) {
+                continue;
+            }
+            for (k2, &x) in block.iter().enumerate() {
+                let j = (b * BLOCK + k2) as u32;
+                if x > thr || (*any_dead && dead[j as usize]) {
+                    continue;
+                }
+                if top.len() == k {
+                    let last = top[k - 1];
+                    if self.cmp(score, i, j, last, flat) == Ordering::Greater {
+                        continue;
+                    }
+                    top.pop();
+                }
+                let at = top
+                    .iter()
+                    .position(|&t| self.cmp(score, i, j, t, flat) == Ordering::Less)
+                    .unwrap_or(top.len());
+                top.insert(at, j);
+                if top.len() == k {
+                    thr = sc[top[k - 1] as usize];
+                }
+            }
+        }
+    }
+
+    /// Whether the last `min(window, m)` locations of node `j` of level `i`
+    /// (`m = i + 1` locations) equal the truth's `route[..m]`.
+    fn matches(&self, i: usize, j: u32, route: &[u32], m: usize, window: usize) -> bool {
+        let (mut l, mut j) = (i, j as usize);
+        for &want in route[..m].iter().rev().take(window.min(m)) {
+            if self.levels[l].loc[j] != want {
+                return false;
+            }
+            if l > 0 {
+                j = self.levels[l].parent[j] as usize;
+                l -= 1;
+            }
+        }
+        true
+    }
+
+    /// The locations of node `j` of level `i`, oldest first.
+    fn path(&self, i: usize, j: u32) -> Vec<u32> {
+        let mut p = Vec::with_capacity(i + 1);
+        let (mut l, mut j) = (i, j as usize);
+        loop {
+            p.push(self.levels[l].loc[j]);
+            if l == 0 {
+                break;
+            }
+            j = self.levels[l].parent[j] as usize;
+            l -= 1;
+        }
+        p.reverse();
+        p
+    }
+
+    /// Node `j` of level `i` and its ancestors as tree nodes (each once:
+    /// the nodes are copied in generation order, so an ancestor already
+    /// copied is the last one copied at its level).
+    fn materialise(
+        &self,
+        i: usize,
+        j: u32,
+        score: &[Vec<f64>],
+        last: &mut [(u32, u32)],
+        tree: &mut Tree,
+    ) -> u32 {
+        if last[i].0 == j {
+            return last[i].1;
+        }
+        let lv = &self.levels[i];
+        let (parent, ord) = if i == 0 {
+            (NONE, 0)
+        } else {
+            let p = lv.parent[j as usize];
+            (
+                self.materialise(i - 1, p, score, last, tree),
+                lv.ord[j as usize],
+            )
+        };
+        let id = push(tree, lv.loc[j as usize], parent, score[i][j as usize], ord);
+        last[i] = (j, id);
+        id
+    }
+}
+
+/// What [`StraightForest::search_prefix`] writes into.
+pub(crate) struct PrefixBufs<'w> {
+    pub(crate) fw: &'w mut ForestWs,
+    pub(crate) tree: &'w mut Tree,
+    pub(crate) cur: &'w mut Vec<u32>,
+    pub(crate) steps: &'w mut StepBufs,
+    pub(crate) ranks: &'w mut Vec<Rank>,
+    pub(crate) tops: Option<&'w mut Vec<Vec<Vec<u32>>>>,
+}
+
+/// A tree push that keeps the flat roots where the tree tracks them.
+fn push(tree: &mut Tree, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
+    if tree.track_flat {
+        tree.push_tracked(loc, parent, score, ord)
+    } else {
+        tree.push(loc, parent, score, ord)
+    }
+}
+
+/// Whether `loc` is on the path of node `j` of level `i`.
+fn on_path(levels: &[Level], i: usize, j: u32, loc: u32) -> bool {
+    let (mut l, mut j) = (i, j as usize);
+    loop {
+        if levels[l].loc[j] == loc {
+            return true;
+        }
+        if l == 0 {
+            return false;
+        }
+        j = levels[l].parent[j] as usize;
+        l -= 1;
+    }
+}
