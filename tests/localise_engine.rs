@@ -167,19 +167,33 @@ type Tops = Vec<Vec<Vec<u32>>>;
 
 /// Under the hard turn constraint, the tree engine with the straight prefix
 /// on a [`StraightForest`] (whatever is kept, so that its culling is tested
-/// too): its ranks and ordered top-k, or `None` under another turn mode.
+/// too), with and without shared exact rows (the route three times, so
+/// that its locations are shared): the ranks and ordered top-k of each, or
+/// none under another turn mode.
 fn with_forest(
     sg: &SearchGraph<'_>,
     cost: &dyn CostModel,
     rows: Option<&dyn EdgeRows>,
     cfg: &SearchConfig,
     q: Query<'_>,
-) -> Option<(Vec<u8>, Tops)> {
-    let forest = StraightForest::new(sg, cfg)?;
-    let mut ws = Workspace::default();
-    ws.record_tops = true;
-    let ranks = search_route_prefixed(sg, cost, rows, Some(&forest), cfg, q, &mut ws);
-    Some((ranks, ws.tops))
+) -> Vec<(Vec<u8>, Tops)> {
+    let mut out = Vec::new();
+    for share in [false, true] {
+        let Some(forest) = StraightForest::new(sg, cfg) else {
+            return out;
+        };
+        let forest = if share {
+            let (r, t) = (q.route.to_vec(), q.turns.to_vec());
+            forest.share_rows(cost, &[r.clone(), r.clone(), r], &[t.clone(), t.clone(), t])
+        } else {
+            forest
+        };
+        let mut ws = Workspace::default();
+        ws.record_tops = true;
+        let ranks = search_route_prefixed(sg, cost, rows, Some(&forest), cfg, q, &mut ws);
+        out.push((ranks, ws.tops));
+    }
+    out
 }
 
 /// Bounded-engine cases run and how many fell back to the tree engine.
@@ -231,8 +245,8 @@ proptest! {
         prop_assert_eq!(&got, &want, "ranks, n={}", n);
         // The whole ordered top-k, not just the ranks: this pins the tie order.
         prop_assert_eq!(&ws.tops, &want_tops, "top candidates, n={}", n);
-        if let Some((got, tops)) = with_forest(&sg, &cost, None, &c.cfg, q) {
-            prop_assert_eq!(got, want, "forest ranks, n={}", n);
+        for (got, tops) in with_forest(&sg, &cost, None, &c.cfg, q) {
+            prop_assert_eq!(&got, &want, "forest ranks, n={}", n);
             prop_assert_eq!(&tops, &want_tops, "forest top candidates, n={}", n);
         }
     }
@@ -253,7 +267,7 @@ proptest! {
         let got = search_route(&sg, &ZeroCost, &c.cfg, q, &mut ws);
         prop_assert_eq!(got, want.clone(), "tree ranks, n={}", n);
         prop_assert_eq!(&ws.tops, &want_tops, "tree top candidates, n={}", n);
-        if let Some((got, tops)) = with_forest(&sg, &ZeroCost, None, &c.cfg, q) {
+        for (got, tops) in with_forest(&sg, &ZeroCost, None, &c.cfg, q) {
             prop_assert_eq!(got, want.clone(), "forest ranks, n={}", n);
             prop_assert_eq!(&tops, &want_tops, "forest top candidates, n={}", n);
         }
@@ -347,7 +361,7 @@ proptest! {
         prop_assert_eq!(&got, &want, "edge rows");
         prop_assert_eq!(&ws.tops, &want_tops, "edge rows, top candidates");
         for rows in [None, Some(rows.as_ref())] {
-            if let Some((got, tops)) = with_forest(&sg, &EdgeTieCost, rows, &c.cfg, q) {
+            for (got, tops) in with_forest(&sg, &EdgeTieCost, rows, &c.cfg, q) {
                 prop_assert_eq!(&got, &want, "forest ranks");
                 prop_assert_eq!(&tops, &want_tops, "forest top candidates");
             }
@@ -542,7 +556,10 @@ fn forest_hand_over_keeps_the_revisit_rule() {
     let (want, want_tops) = brute_search_route(&graph, &cost, &c.cfg, q);
     assert_eq!(want_tops[3], [vec![0, 1, 2, 3]], "the reference's one path");
     let sg = SearchGraph::new(&graph, route.len());
-    let (got, tops) = with_forest(&sg, &cost, None, &c.cfg, q).expect("hard turns");
-    assert_eq!(got, want);
-    assert_eq!(tops, want_tops);
+    let runs = with_forest(&sg, &cost, None, &c.cfg, q);
+    assert_eq!(runs.len(), 2, "hard turns use the forest");
+    for (got, tops) in runs {
+        assert_eq!(got, want);
+        assert_eq!(tops, want_tops);
+    }
 }

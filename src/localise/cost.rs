@@ -32,6 +32,10 @@ impl CostModel for DescriptorCost<'_> {
         self.features.cost(q, v)
     }
 
+    fn step_free(&self) -> bool {
+        true
+    }
+
     fn cost_row(&self, _step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
         if self.columns.is_empty() {
             self.features.cost_row(q, out);
@@ -138,6 +142,10 @@ impl CostModel for FusedCost<'_> {
             .zip(&self.scales)
             .map(|(p, s)| p.cost(q, v) / s)
             .sum()
+    }
+
+    fn step_free(&self) -> bool {
+        true
     }
 
     /// Each pair's whole exact row (vectorised, bit-identical to its single

@@ -84,7 +84,7 @@ pub fn localise_engine(
     method: &str,
     engine: Engine,
 ) -> RouteRanks {
-    let (plan, edge_rows, forest) = engines(sg, routes, cost, cfg, engine);
+    let (plan, edge_rows, forest) = engines(sg, routes, turns, cost, cfg, engine);
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
     let ranks = routes
         .routes
@@ -141,11 +141,13 @@ fn with_workspace<R>(f: impl FnOnce(&mut Workspace) -> R) -> R {
 /// The prepared engines of one evaluation: the bounded plan where `engine`
 /// picks it, else the tree engine's edge rows (for an edge-cost model) and,
 /// unless `engine` is the plain tree engine, the straight prefix where it
-/// applies ([`StraightForest`]: the hard turn constraint, nothing culled).
+/// applies ([`StraightForest`]: the hard turn constraint, nothing culled),
+/// with the exact rows the routes' prefixes share (`turns`: their bits).
 #[allow(clippy::type_complexity)]
 fn engines<'a>(
     sg: &'a SearchGraph<'a>,
     routes: &Routes,
+    turns: Option<&TurnBits>,
     cost: &'a dyn CostModel,
     cfg: &SearchConfig,
     engine: Engine,
@@ -169,7 +171,11 @@ fn engines<'a>(
     // holds only those, where the forest would score every straight path.
     let forest = (plan.is_none() && engine != Engine::Tree && cfg.keep_pct >= 100.0)
         .then(|| StraightForest::new(sg, cfg))
-        .flatten();
+        .flatten()
+        .map(|f| match turns {
+            Some(t) => f.share_rows(cost, &routes.routes, &t.bits),
+            None => f,
+        });
     (plan, edge_rows, forest)
 }
 
@@ -198,7 +204,7 @@ pub fn top1_paths(
     // The engine `localise` itself would run: the bounded engine under the
     // hard turn constraint took most of a calibrated `--method ar --turns`
     // run.
-    let (plan, edge_rows, forest) = engines(sg, routes, cost, cfg, Engine::Auto);
+    let (plan, edge_rows, forest) = engines(sg, routes, turns, cost, cfg, Engine::Auto);
     routes
         .routes
         .par_iter()

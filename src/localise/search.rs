@@ -103,6 +103,12 @@ pub trait CostModel: Sync {
         false
     }
 
+    /// Whether [`CostModel::cost`] ignores `step` (a query location's costs
+    /// are then the same at every step, so routes may share their rows).
+    fn step_free(&self) -> bool {
+        false
+    }
+
     /// Lower bounds of whole cost rows, for the bounded engine: the returned
     /// object writes, for each position `p`, a value `≤ cost(step, q,
     /// order[p])` (as `f32`). The default evaluates [`CostModel::cost`]

@@ -31,7 +31,30 @@ const FOREST_NODES: usize = 4 << 20;
 /// module documentation).
 pub struct StraightForest {
     levels: Vec<Level>,
+    /// Exact cost rows of the query locations that several routes'
+    /// prefixes share ([`StraightForest::share_rows`]).
+    shared: Option<SharedRows>,
 }
+
+/// Whole exact cost rows, computed once for an evaluation.
+struct SharedRows {
+    /// Per location, its row's index, or [`NONE`].
+    slot: Vec<u32>,
+    /// `rows × n` costs.
+    rows: Vec<f64>,
+}
+
+/// The most bytes of [`SharedRows`] (818 rows, 33 MB, on Union Square).
+const SHARED_ROW_BYTES: usize = 64 << 20;
+
+/// How many prefixes must score a query location for its row to be
+/// shared. A shared row costs one computation for the evaluation and one
+/// read from memory per use, against one computation per use (from the
+/// cache): at two uses that saves nothing (measured on Union Square:
+/// `--method fused --turns 30` took 161–169 ms sharing 1 472 rows, 154–155
+/// ms at three uses with 818 rows, 182–185 ms sharing none; ES alike 96–108
+/// ms in each).
+const SHARED_ROW_USES: u32 = 3;
 
 /// The paths of one length, in generation order: by parent (an index into
 /// the level above, non-decreasing), then by successor order.
@@ -106,7 +129,66 @@ impl StraightForest {
             }
             levels.push(next);
         }
-        Some(StraightForest { levels })
+        Some(StraightForest {
+            levels,
+            shared: None,
+        })
+    }
+
+    /// Computes once the exact rows of the query locations that
+    /// [`SHARED_ROW_USES`] or more of `routes`' prefixes (with their turn
+    /// bits `turns`) score, for a step-free cost model
+    /// ([`CostModel::step_free`]); the most used first, up to
+    /// [`SHARED_ROW_BYTES`]. On Union Square the 500 prefixes score 5 925
+    /// rows of 2 755 locations, and the 818 shared rows serve 3 334 of
+    /// them. The values are those of each route's own rows.
+    pub fn share_rows(
+        mut self,
+        cost: &dyn CostModel,
+        routes: &[Vec<u32>],
+        turns: &[Vec<bool>],
+    ) -> Self {
+        use rayon::prelude::*;
+        let n = self.levels[0].loc.len();
+        if !cost.step_free() || cost.edge_costs() || cost.all_zero() {
+            return self;
+        }
+        let mut uses = vec![0u32; n];
+        for (route, bits) in routes.iter().zip(turns) {
+            let m = self.prefix_len(Query { route, turns: bits });
+            for &q in &route[..m.min(route.len())] {
+                uses[q as usize] += 1;
+            }
+        }
+        let mut qs: Vec<u32> = (0..n as u32)
+            .filter(|&q| uses[q as usize] >= SHARED_ROW_USES)
+            .collect();
+        qs.sort_by_key(|&q| std::cmp::Reverse(uses[q as usize]));
+        qs.truncate(SHARED_ROW_BYTES / (8 * n.max(1)));
+        if qs.is_empty() {
+            return self;
+        }
+        let mut rows = vec![0.0; qs.len() * n];
+        rows.par_chunks_mut(n)
+            .zip(&qs)
+            .for_each_init(Vec::new, |buf, (out, &q)| {
+                full_row(cost, 0, q, buf, n);
+                out.copy_from_slice(buf);
+            });
+        let mut slot = vec![NONE; n];
+        for (k, &q) in qs.iter().enumerate() {
+            slot[q as usize] = k as u32;
+        }
+        self.shared = Some(SharedRows { slot, rows });
+        self
+    }
+
+    /// The shared exact row of query location `q`, if there is one.
+    fn shared_row(&self, q: u32) -> Option<&[f64]> {
+        let sh = self.shared.as_ref()?;
+        let k = sh.slot[q as usize];
+        let n = sh.slot.len();
+        (k != NONE).then(|| &sh.rows[k as usize * n..(k as usize + 1) * n])
     }
 
     /// How many nodes the forest holds.
@@ -163,15 +245,31 @@ impl StraightForest {
         for m in 1..=big_m {
             let i = m - 1;
             let lv = &self.levels[i];
+            let shared = self.shared_row(query.route[i]);
             if i == 0 {
-                full_row(cost, 0, query.route[0], &mut fw.score[0], n);
+                match shared {
+                    Some(r) => {
+                        fw.score[0].clear();
+                        fw.score[0].extend_from_slice(r);
+                    }
+                    None => full_row(cost, 0, query.route[0], &mut fw.score[0], n),
+                }
             } else {
                 let (done, rest) = fw.score.split_at_mut(i);
                 let (prev, out) = (&done[i - 1], &mut rest[0]);
                 out.resize(lv.loc.len(), 0.0);
-                let step = StepCosts::prepare(sg, cost, edge_rows, query, i, alive, steps);
                 // (With no penalty, `base + (0 + d)` is the tree engine's sum.)
-                match step.dense(steps) {
+                let step = match shared {
+                    Some(_) => None,
+                    None => Some(StepCosts::prepare(
+                        sg, cost, edge_rows, query, i, alive, steps,
+                    )),
+                };
+                let dense = match &step {
+                    Some(step) => step.dense(steps),
+                    None => shared.map(|r| (r, false)),
+                };
+                match dense {
                     Some((r, false)) => {
                         for ((o, &p), &l) in out.iter_mut().zip(&lv.parent).zip(&lv.loc) {
                             *o = prev[p as usize] + (0.0 + r[l as usize]);
@@ -183,6 +281,7 @@ impl StraightForest {
                         }
                     }
                     None => {
+                        let step = step.expect("a step without a shared row");
                         let up = &self.levels[i - 1].loc;
                         for (j, o) in out.iter_mut().enumerate() {
                             let p = lv.parent[j] as usize;
