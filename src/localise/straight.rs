@@ -391,8 +391,21 @@ impl StraightForest {
         fw.alive.clear();
         fw.alive
             .extend((0..len as u32).filter(|&j| !fw.dead[j as usize]));
+        let score = &fw.score;
+        if keep + 1 == fw.alive.len() {
+            // The floor quirk at 100 %: only the worst goes, found by a scan
+            // on scores (the full order only for ties with the worst).
+            let mut worst = fw.alive[0];
+            for &j in &fw.alive[1..] {
+                let (x, w) = (score[i][j as usize], score[i][worst as usize]);
+                if x > w || (x == w && self.cmp(score, i, j, worst, flat) == Ordering::Greater) {
+                    worst = j;
+                }
+            }
+            fw.dead[worst as usize] = true;
+            return;
+        }
         if keep > 0 {
-            let score = &fw.score;
             fw.alive
                 .select_nth_unstable_by(keep - 1, |&a, &b| self.cmp(score, i, a, b, flat));
         }
