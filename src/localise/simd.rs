@@ -345,10 +345,35 @@ dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], cols: 
 
 #[inline(always)]
 fn euclid_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
+    lane_sums::<f32, true>(x, cols, out);
+}
+
+/// Squared Euclidean distances of one `f64` vector `x` against columns
+/// (dimension-major, `x.len() × out.len()`), each summed as
+/// `Σ (x_d − y_d)²` from `−0.0` in dimension order (the bits of an
+/// iterator's `sum`).
+pub fn sq_dist_cols(x: &[f64], cols: &[f64], out: &mut [f64]) {
+    sq_dist(x, cols, out);
+}
+
+dispatch!(sq_dist, sq_dist_avx2, sq_dist_body, (x: &[f64], cols: &[f64], out: &mut [f64]));
+
+#[inline(always)]
+fn sq_dist_body(x: &[f64], cols: &[f64], out: &mut [f64]) {
+    lane_sums::<f64, false>(x, cols, out);
+}
+
+/// Per row `r`, `Σ_d (x_d − cols[d][r])²` in `f64` (its root if `ROOT`),
+/// each lane summing in dimension order from `−0.0`; 32 rows at a time, so
+/// the additions of different rows overlap.
+#[inline(always)]
+fn lane_sums<X: Copy + Into<f64>, const ROOT: bool>(x: &[X], cols: &[f64], out: &mut [f64]) {
     const LANES: usize = 32;
     let (rows, dim) = (out.len(), x.len());
+    let finish = |a: f64| if ROOT { a.sqrt() } else { a };
     if dim == 0 {
-        out.fill(0.0);
+        // (An empty sum; the roots were always written as +0.)
+        out.fill(if ROOT { 0.0 } else { -0.0 });
         return;
     }
     let cols = &cols[..dim * rows];
@@ -356,23 +381,23 @@ fn euclid_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
     for (b, o) in out[..full].chunks_exact_mut(LANES).enumerate() {
         let mut acc = [-0.0f64; LANES];
         for (col, &xd) in cols.chunks_exact(rows).zip(x) {
-            let xd = f64::from(xd);
+            let xd: f64 = xd.into();
             for (a, &y) in acc.iter_mut().zip(&col[b * LANES..(b + 1) * LANES]) {
                 let u = xd - y;
                 *a += u * u;
             }
         }
         for (o, a) in o.iter_mut().zip(acc) {
-            *o = a.sqrt();
+            *o = finish(a);
         }
     }
     for (j, o) in out.iter_mut().enumerate().skip(full) {
         let mut a = -0.0f64;
         for (col, &xd) in cols.chunks_exact(rows).zip(x) {
-            let u = f64::from(xd) - col[j];
+            let u = xd.into() - col[j];
             a += u * u;
         }
-        *o = a.sqrt();
+        *o = finish(a);
     }
 }
 

@@ -50,6 +50,9 @@ pub struct VarCost {
     /// `V q` and `V m` (rows of `D`), `Σ_r⁻¹ = VᵀV`: the first step.
     q_first: Vec<f64>,
     m_first: Vec<f64>,
+    /// `m_first` as columns ([`simd::sq_dist_cols`]): the tree engine's
+    /// first step scores every location.
+    first_cols: Vec<f64>,
     /// `W q` and `W m`, `Σ_e⁻¹ = WᵀW`: the current step of an innovation.
     q_now: Vec<f64>,
     m_now: Vec<f64>,
@@ -258,10 +261,12 @@ impl VarCost {
             .collect();
         let v: Vec<f64> = whitening(cov_r, d).iter().map(|x| x * half).collect();
         let wa = matmul(&w, &a, d);
+        let m_first = transform(&v, &map, d);
         VarCost {
             dim: d,
             q_first: transform(&v, &img, d),
-            m_first: transform(&v, &map, d),
+            first_cols: columns(&m_first, d),
+            m_first,
             q_now: transform(&w, &img, d),
             m_now: transform(&w, &map, d),
             q_prev: transform(&wa, &img, d),
@@ -283,6 +288,18 @@ impl VarCost {
     }
 }
 
+/// Rows of `d` values as columns, dimension-major.
+fn columns(rows: &[f64], d: usize) -> Vec<f64> {
+    let n = rows.len().checked_div(d).unwrap_or(0);
+    let mut cols = vec![0.0; d * n];
+    for (r, row) in rows.chunks_exact(d.max(1)).take(n).enumerate() {
+        for (k, &x) in row.iter().enumerate() {
+            cols[k * n + r] = x;
+        }
+    }
+    cols
+}
+
 impl CostModel for VarCost {
     fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
         let d = self.dim;
@@ -291,6 +308,18 @@ impl CostModel for VarCost {
             Self::row(&self.m_first, v, d),
         );
         a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+    }
+
+    /// The first step's costs of every location at once, vectorised and
+    /// bit-identical to [`Self::cost`] (one lane per location, summing in
+    /// its order): the scalar row was 8 % of `--method ar --turns 30`.
+    fn cost_row(&self, _step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
+        let rows = self.m_first.len().checked_div(self.dim).unwrap_or(0);
+        out.clear();
+        out.resize(rows, 0.0);
+        let x = Self::row(&self.q_first, q, self.dim);
+        simd::sq_dist_cols(x, &self.first_cols, out);
+        debug_assert_eq!(out.len(), n);
     }
 
     fn edge_costs(&self) -> bool {
@@ -472,5 +501,42 @@ fn var_edge_row_body(change: &[f64], map_side: &[f64], out: &mut [f64]) {
             }
         }
         o.copy_from_slice(&acc[..o.len()]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::localise::golden::{Descriptors, Metric};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The first step's whole rows are bit for bit the single costs,
+        /// across full 32-location blocks and the rest.
+        #[test]
+        fn first_rows_are_the_single_costs(
+            dim in 1usize..6,
+            rows in 2usize..80,
+            vals in proptest::collection::vec(-2.0f32..2.0, 2 * 80 * 6),
+        ) {
+            let pair = FeaturePair {
+                name: "t".into(),
+                image: Descriptors { dim, data: vals[..rows * dim].to_vec() },
+                map: Descriptors { dim, data: vals[80 * 6..80 * 6 + rows * dim].to_vec() },
+                metric: Metric::Euclidean,
+            };
+            // Pseudo-matches along the identity, in routes of 5.
+            let ids: Vec<(u32, u32)> = (0..rows as u32).map(|i| (i, i)).collect();
+            let matches: Vec<Vec<(u32, u32)>> = ids.chunks(5).map(<[_]>::to_vec).collect();
+            let var = VarCost::calibrate(&[&pair], &matches);
+            let mut row = Vec::new();
+            for q in 0..rows as u32 {
+                var.cost_row(0, q, &mut row, rows);
+                prop_assert_eq!(row.len(), rows);
+                for (v, &c) in row.iter().enumerate() {
+                    prop_assert_eq!(c.to_bits(), var.cost(0, q, v as u32).to_bits(), "q {} v {}", q, v);
+                }
+            }
+        }
     }
 }
