@@ -606,7 +606,7 @@ pub struct Workspace {
 pub(crate) struct StepBufs {
     /// A whole step's costs, by location or CSR edge (see
     /// [`DENSE_ROW_SHARE`]).
-    pub(crate) row: Vec<f64>,
+    row: Vec<f64>,
     /// Per-step memo of step costs, by location.
     costs: StepMemo,
     /// Per-step memo of edge costs, by CSR edge index.

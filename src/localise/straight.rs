@@ -191,11 +191,6 @@ impl StraightForest {
         (k != NONE).then(|| &sh.rows[k as usize * n..(k as usize + 1) * n])
     }
 
-    /// How many nodes the forest holds.
-    pub fn nodes(&self) -> usize {
-        self.levels.iter().map(|l| l.loc.len()).sum()
-    }
-
     /// How many leading lengths of `query` the forest covers: while the
     /// query goes straight (bit 0; a missing bit is no constraint) and the
     /// forest has the level.
