@@ -899,13 +899,29 @@ impl SearchGraph<'_> {
         qbit: Option<bool>,
     ) -> Option<f64> {
         let e = self.edge_start[v as usize] as usize + o;
+        self.step_rule(e, m, cfg, qbit, || tree.on_path(c, s))
+    }
+
+    /// [`SearchGraph::step_penalty`] for CSR edge `e` out of a candidate of
+    /// `m` locations, with `revisits` telling whether the edge's target is
+    /// on the candidate (asked only where it can be): the rule every engine
+    /// and the straight prefix share.
+    #[inline]
+    pub(crate) fn step_rule(
+        &self,
+        e: usize,
+        m: usize,
+        cfg: &SearchConfig,
+        qbit: Option<bool>,
+        revisits: impl FnOnce() -> bool,
+    ) -> Option<f64> {
         // The turn rule first: it is one load, and under the hard constraint
         // it drops about half the steps before their revisit walk.
         let rule = self.rules[e];
         let penalty = turn_rule(cfg, rule.turn_deg, qbit)?;
         // A candidate of m locations has m-1 edges; one with fewer than the
-        // shortest way back from s cannot contain s.
-        if (rule.back_dist as usize) < m && tree.on_path(c, s) {
+        // shortest way back from the target cannot contain it.
+        if (rule.back_dist as usize) < m && revisits() {
             return None;
         }
         Some(penalty)

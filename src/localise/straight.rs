@@ -20,7 +20,7 @@ use std::cmp::Ordering;
 
 use super::search::{
     CostModel, EdgeRows, NONE, Query, Rank, SearchConfig, SearchGraph, StepBufs, StepCosts, Tree,
-    TurnMode, full_row, turn_rule,
+    TurnMode, full_row,
 };
 
 /// The most nodes a forest holds (13 bytes each); a route goes on in the
@@ -108,13 +108,13 @@ impl StraightForest {
             for (j, &v) in prev.loc.iter().enumerate() {
                 let e0 = sg.edge_start[v as usize] as usize;
                 for (o, &s) in graph.successors(v).iter().enumerate() {
-                    let rule = sg.rules[e0 + o];
-                    if turn_rule(cfg, rule.turn_deg, Some(false)).is_none() {
-                        continue;
-                    }
-                    // The revisit rule of `SearchGraph::step_penalty` (a node
-                    // of level i − 1 has i locations).
-                    if (rule.back_dist as usize) < i && on_path(&levels, i - 1, j as u32, s) {
+                    // A straight step (bit 0) out of a node of level i − 1,
+                    // which has i locations.
+                    let revisits = || on_path(&levels, i - 1, j as u32, s);
+                    if sg
+                        .step_rule(e0 + o, i, cfg, Some(false), revisits)
+                        .is_none()
+                    {
                         continue;
                     }
                     next.parent.push(j as u32);
@@ -331,13 +331,10 @@ impl StraightForest {
             let e0 = sg.edge_start[v as usize] as usize;
             let mut parent = NONE;
             for (o, &s) in sg.graph().successors(v).iter().enumerate() {
-                let rule = sg.rules[e0 + o];
-                let Some(penalty) = turn_rule(cfg, rule.turn_deg, qbit) else {
+                let revisits = || on_path(&self.levels, i, j as u32, s);
+                let Some(penalty) = sg.step_rule(e0 + o, big_m, cfg, qbit, revisits) else {
                     continue;
                 };
-                if (rule.back_dist as usize) < big_m && on_path(&self.levels, i, j as u32, s) {
-                    continue;
-                }
                 if parent == NONE {
                     parent = self.materialise(i, j as u32, &fw.score, &mut fw.last, tree);
                 }
