@@ -31,9 +31,10 @@
 //!   step's cost whatever the previous location). Exact edge costs are
 //!   computed only for the candidates and walks that need one (memoised).
 //! * `U_i` comes from a forward Viterbi pass over the lower bounds (the
-//!   best walks to the best few end states, re-scored exactly, kept only if
-//!   they are simple paths, so real candidates) together with a small beam
-//!   of such paths carried forward (long walks often loop). `U_i` is the
+//!   best walks to the best few end states of every other step, re-scored
+//!   exactly, kept only if they are simple paths, so real candidates)
+//!   together with a small beam of such paths carried forward (long walks
+//!   often loop; the beam also covers the steps between). `U_i` is the
 //!   `top`-th best of them, or `+∞` when fewer are found (then nothing is
 //!   pruned up to step `i`).
 //! * After the search we check `score(top-th kept) ≤ U_i` at every step; it
@@ -1747,8 +1748,18 @@ struct ExcSoa {
     code: Vec<u8>,
 }
 
+/// The Viterbi walks feed [`BoundedPlan::upper_bounds`] at every
+/// `WALK_EVERY`-th step (and the last); the beam carries them over the steps
+/// between. Selecting the best end positions costs more than the rest of a
+/// step's Viterbi pass, and the beam's candidates one step on bound `U`
+/// almost as well: on Union Square at 2 the kept candidates grow 4 % (ES S1)
+/// to 17 % (BSD) and a route's search takes 9–13 % less time; at 3 the
+/// growth (28 %, 33 %) eats the gain.
+const WALK_EVERY: usize = 2;
+
 /// Forward Viterbi over the lower bounds (walks, hard turns respected):
-/// back-pointers and each step's `k` best end positions.
+/// back-pointers and the `k` best end positions of step 0, of every
+/// [`WALK_EVERY`]-th step and of the last (none at the others).
 #[inline(always)]
 fn viterbi_body(
     plan: &BoundedPlan<'_>,
@@ -1832,7 +1843,9 @@ fn viterbi_body(
             &mut fb[..n],
             bpi,
         );
-        smallest(fb, k, cands, mins);
+        if i % WALK_EVERY == 0 || i + 1 == len {
+            smallest(fb, k, cands, mins);
+        }
         cand_start.push(cands.len());
         std::mem::swap(fa, fb);
     }
