@@ -403,7 +403,10 @@ fn lane_sums<X: Copy + Into<f64>, const ROOT: bool>(x: &[X], cols: &[f64], out: 
 
 #[cfg(test)]
 mod exact_tests {
-    use super::{EuclidRows, euclid_exact_cols, euclid_exact_row, hamming_exact_cols, map_columns};
+    use super::{
+        EuclidRows, euclid_exact_cols, euclid_exact_row, hamming_exact_cols, map_columns,
+        sq_dist_cols,
+    };
     use crate::localise::golden::{Descriptors, Metric, step_cost};
     use crate::localise::search::RowBounds;
     use proptest::prelude::*;
@@ -475,6 +478,37 @@ mod exact_tests {
                 let want = step_cost(Metric::Euclidean, &x, &map[r * dim..(r + 1) * dim]);
                 prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", r);
                 prop_assert_eq!(a.to_bits(), want.to_bits(), "row {}", r);
+            }
+        }
+
+        /// The shared kernel's sums are bit for bit a plain sum of squares
+        /// in dimension order. The tests above cannot see every change to
+        /// it: from `f32` inputs each square is exact in `f64` (so a fused
+        /// multiply-add gives the same bits), and a root often maps
+        /// neighbouring sums to one value. Here `x` uses all of `f64`.
+        #[test]
+        fn squared_sums_are_the_plain_sums(
+            dim in 1usize..24,
+            rows in 0usize..80,
+            seed in any::<u64>(),
+        ) {
+            let mut next = values(seed);
+            let map: Vec<f32> = (0..rows * dim).map(|_| next()).collect();
+            let x: Vec<f64> = (0..dim)
+                .map(|_| f64::from(next()) + f64::from(next()) * 1e-7)
+                .collect();
+            let mut out = vec![f64::NAN; rows];
+            sq_dist_cols(&x, &map_columns(&map, dim), &mut out);
+            for (r, &o) in out.iter().enumerate() {
+                let want: f64 = x
+                    .iter()
+                    .zip(&map[r * dim..(r + 1) * dim])
+                    .map(|(&a, &b)| {
+                        let u = a - f64::from(b);
+                        u * u
+                    })
+                    .sum();
+                prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", r);
             }
         }
 
