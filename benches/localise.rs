@@ -48,8 +48,11 @@ fn bench(c: &mut Criterion) {
         ("es_s1", false, 100.0),
         ("es_s1", true, 100.0),
         ("es_s1", false, 50.0),
+        ("es_s1", true, 50.0),
         ("bsd_resnet18", true, 50.0),
         ("bsd_resnet18", false, 100.0),
+        ("bsd_resnet18", false, 50.0),
+        ("bsd_resnet18", true, 100.0),
     ] {
         let f = area.features(features).expect("features");
         let cfg = SearchConfig {
