@@ -524,14 +524,17 @@ impl<'a> BoundedPlan<'a> {
                     }
                 } else if nodes {
                     total += 1;
-                    let q = q as usize;
-                    if q >= slot_of.len() {
-                        slot_of.resize(q + 1, NONE);
+                    // One row per class of query locations (the same row).
+                    let c = self.cost.query_class(q) as usize;
+                    let top = (q as usize).max(c);
+                    if top >= slot_of.len() {
+                        slot_of.resize(top + 1, NONE);
                     }
-                    if slot_of[q] == NONE {
-                        slot_of[q] = jobs.len() as u32;
-                        jobs.push(RowJob::Node(q as u32));
+                    if slot_of[c] == NONE {
+                        slot_of[c] = jobs.len() as u32;
+                        jobs.push(RowJob::Node(c as u32));
                     }
+                    slot_of[q as usize] = slot_of[c];
                 }
             }
         }

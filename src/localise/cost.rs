@@ -13,6 +13,9 @@ pub struct DescriptorCost<'a> {
     /// rows (the tree engine's early steps) are then vectorised and need no
     /// transposition of their own. Empty if the two sides' dimensions differ.
     columns: Vec<f64>,
+    /// Per query location, the first with the same image descriptor
+    /// ([`CostModel::query_class`]).
+    classes: Vec<u32>,
 }
 
 impl<'a> DescriptorCost<'a> {
@@ -23,8 +26,24 @@ impl<'a> DescriptorCost<'a> {
         } else {
             Vec::new()
         };
-        DescriptorCost { features, columns }
+        let classes = first_of_equal((0..features.image.rows()).map(|q| {
+            let row = features.image.row(q);
+            row.iter().map(|x| x.to_bits()).collect::<Vec<u32>>()
+        }));
+        DescriptorCost {
+            features,
+            columns,
+            classes,
+        }
     }
+}
+
+/// For each key in order, the index of the first equal one.
+fn first_of_equal<K: std::hash::Hash + Eq>(keys: impl Iterator<Item = K>) -> Vec<u32> {
+    let mut first = std::collections::HashMap::new();
+    keys.enumerate()
+        .map(|(i, k)| *first.entry(k).or_insert(i as u32))
+        .collect()
 }
 
 impl CostModel for DescriptorCost<'_> {
@@ -34,6 +53,10 @@ impl CostModel for DescriptorCost<'_> {
 
     fn step_free(&self) -> bool {
         true
+    }
+
+    fn query_class(&self, q: u32) -> u32 {
+        self.classes.get(q as usize).copied().unwrap_or(q)
     }
 
     fn cost_row(&self, _step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
@@ -100,6 +123,9 @@ pub struct FusedCost<'a> {
     pub scales: Vec<f64>,
     /// Each pair's cost model, for whole rows ([`CostModel::cost_row`]).
     rows: Vec<DescriptorCost<'a>>,
+    /// Per query location, the first whose descriptors are all the same
+    /// ([`CostModel::query_class`]).
+    classes: Vec<u32>,
 }
 
 impl<'a> FusedCost<'a> {
@@ -127,10 +153,16 @@ impl<'a> FusedCost<'a> {
                 }
             })
             .collect();
+        let queries = parts.iter().map(|p| p.image.rows()).min().unwrap_or(0);
+        let classes = first_of_equal(
+            (0..queries as u32)
+                .map(|q| rows.iter().map(|r| r.query_class(q)).collect::<Vec<u32>>()),
+        );
         FusedCost {
             parts,
             scales,
             rows,
+            classes,
         }
     }
 }
@@ -146,6 +178,10 @@ impl CostModel for FusedCost<'_> {
 
     fn step_free(&self) -> bool {
         true
+    }
+
+    fn query_class(&self, q: u32) -> u32 {
+        self.classes.get(q as usize).copied().unwrap_or(q)
     }
 
     /// Each pair's whole exact row (vectorised, bit-identical to its single
@@ -250,5 +286,56 @@ impl RowBounds for ZeroRows {
 
     fn step_free(&self) -> bool {
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::localise::golden::Descriptors;
+
+    fn pair(image: &[f32], metric: Metric) -> FeaturePair {
+        FeaturePair {
+            name: "t".into(),
+            image: Descriptors {
+                dim: 2,
+                data: image.to_vec(),
+            },
+            map: Descriptors {
+                dim: 2,
+                data: vec![0.0, 1.0, 1.0, 0.0],
+            },
+            metric,
+        }
+    }
+
+    /// Query locations with bit-identical image descriptors share a class
+    /// (its first member), and no others do: `−0.0` is not `+0.0`. A fused
+    /// cost groups locations only where every part does.
+    #[test]
+    fn query_classes_group_identical_descriptors() {
+        let a = pair(
+            &[1.0, 0.0, 2.0, 2.0, 1.0, 0.0, -0.0, 0.0, 0.0, 0.0],
+            Metric::Hamming,
+        );
+        let b = pair(
+            &[5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 7.0, 7.0, 7.0, 7.0],
+            Metric::Euclidean,
+        );
+        let da = DescriptorCost::new(&a);
+        let classes: Vec<u32> = (0..5).map(|q| da.query_class(q)).collect();
+        assert_eq!(classes, [0, 1, 0, 3, 4]);
+        let fused = FusedCost::new(vec![&a, &b]);
+        let classes: Vec<u32> = (0..5).map(|q| fused.query_class(q)).collect();
+        assert_eq!(classes, [0, 1, 0, 3, 4]);
+        let db = DescriptorCost::new(&b);
+        let classes: Vec<u32> = (0..5).map(|q| db.query_class(q)).collect();
+        assert_eq!(classes, [0, 0, 0, 3, 3]);
+        for q in 0..5 {
+            for v in 0..2 {
+                let c = fused.query_class(q);
+                assert_eq!(fused.cost(0, q, v).to_bits(), fused.cost(0, c, v).to_bits());
+            }
+        }
     }
 }

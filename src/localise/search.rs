@@ -109,6 +109,14 @@ pub trait CostModel: Sync {
         false
     }
 
+    /// A query location whose costs equal `q`'s at every step and map
+    /// location (bit for bit), or `q` itself: the locations of one class
+    /// share their rows. Descriptor costs group identical image
+    /// descriptors (BSD's 4-bit codes take 16 values on Union Square).
+    fn query_class(&self, q: u32) -> u32 {
+        q
+    }
+
     /// Lower bounds of whole cost rows, for the bounded engine: the returned
     /// object writes, for each position `p`, a value `≤ cost(step, q,
     /// order[p])` (as `f32`). The default evaluates [`CostModel::cost`]

@@ -153,11 +153,13 @@ impl StraightForest {
         if !cost.step_free() || cost.edge_costs() || cost.all_zero() {
             return self;
         }
+        // Counted by class: the locations of one share a row.
+        let class = |q: u32| cost.query_class(q) as usize;
         let mut uses = vec![0u32; n];
         for (route, bits) in routes.iter().zip(turns) {
             let m = self.prefix_len(Query { route, turns: bits });
             for &q in &route[..m.min(route.len())] {
-                uses[q as usize] += 1;
+                uses[class(q)] += 1;
             }
         }
         let mut qs: Vec<u32> = (0..n as u32)
@@ -178,6 +180,9 @@ impl StraightForest {
         let mut slot = vec![NONE; n];
         for (k, &q) in qs.iter().enumerate() {
             slot[q as usize] = k as u32;
+        }
+        for q in 0..n as u32 {
+            slot[q as usize] = slot[class(q)];
         }
         self.shared = Some(SharedRows { slot, rows });
         self
