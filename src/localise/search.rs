@@ -1013,22 +1013,30 @@ pub(crate) fn select_top(tree: &Tree, cur: &[u32], k: usize, top: &mut Vec<u32>)
         return;
     }
     for &c in cur {
-        if top.len() == k {
-            let last = top[k - 1];
-            // Fast reject on score alone; ties go through the full order.
-            if tree.score[c as usize] > tree.score[last as usize]
-                || tree.cmp(c, last) == Ordering::Greater
-            {
-                continue;
-            }
-            top.pop();
+        // Fast reject on score alone; ties go through the full order.
+        if top.len() == k && tree.score[c as usize] > tree.score[top[k - 1] as usize] {
+            continue;
         }
-        let at = top
-            .iter()
-            .position(|&t| tree.cmp(c, t) == Ordering::Less)
-            .unwrap_or(top.len());
-        top.insert(at, c);
+        offer_top(top, k, c, |a, b| tree.cmp(a, b));
     }
+}
+
+/// Offers `c` to `top`, the `k` best so far in `cmp`'s order (best first,
+/// `k ≥ 1`): it goes in at its place if it is not worse than the last, which
+/// then leaves. The insertion of every top-k selection of the search.
+#[inline]
+pub(crate) fn offer_top(top: &mut Vec<u32>, k: usize, c: u32, cmp: impl Fn(u32, u32) -> Ordering) {
+    if top.len() == k {
+        if cmp(c, top[k - 1]) == Ordering::Greater {
+            return;
+        }
+        top.pop();
+    }
+    let at = top
+        .iter()
+        .position(|&t| cmp(c, t) == Ordering::Less)
+        .unwrap_or(top.len());
+    top.insert(at, c);
 }
 
 /// Counts simple paths by length (see [`PathCounts`]).

@@ -20,7 +20,7 @@ use std::cmp::Ordering;
 
 use super::search::{
     CostModel, EdgeRows, NONE, Query, Rank, SearchConfig, SearchGraph, StepBufs, StepCosts, Tree,
-    TurnMode, full_row,
+    TurnMode, full_row, offer_top,
 };
 
 /// The most nodes a forest holds (13 bytes each); a route goes on in the
@@ -448,18 +448,7 @@ impl StraightForest {
                 if x > thr || (*any_dead && dead[j as usize]) {
                     continue;
                 }
-                if top.len() == k {
-                    let last = top[k - 1];
-                    if self.cmp(score, i, j, last, flat) == Ordering::Greater {
-                        continue;
-                    }
-                    top.pop();
-                }
-                let at = top
-                    .iter()
-                    .position(|&t| self.cmp(score, i, j, t, flat) == Ordering::Less)
-                    .unwrap_or(top.len());
-                top.insert(at, j);
+                offer_top(top, k, j, |a, b| self.cmp(score, i, a, b, flat));
                 if top.len() == k {
                     thr = sc[top[k - 1] as usize];
                 }
