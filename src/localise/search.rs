@@ -111,8 +111,10 @@ pub trait CostModel: Sync {
 
     /// A query location whose costs equal `q`'s at every step and map
     /// location (bit for bit), or `q` itself: the locations of one class
-    /// share their rows. Descriptor costs group identical image
-    /// descriptors (BSD's 4-bit codes take 16 values on Union Square).
+    /// share their rows. Every member of a class must name the same one,
+    /// which names itself (the row sharing relies on it; the first member
+    /// does). Descriptor costs group identical image descriptors (BSD's
+    /// 4-bit codes take 16 values on Union Square).
     fn query_class(&self, q: u32) -> u32 {
         q
     }
