@@ -219,7 +219,11 @@ proptest! {
         // Half the cases share rows between routes (the route twice, so its
         // locations repeat and the rows are shared).
         let plan = if c.walk.len() % 2 == 0 { plan.share_rows(&[route.clone(), route.clone()]) } else { plan };
+        // Without the top candidates recorded the bounds are lowered to the
+        // route's own score, so only the ranks are exact: checked first.
         let mut ws = Workspace::default();
+        let got = plan.search_route(q, &mut ws);
+        prop_assert_eq!(&got, &want, "ranks (only), n={}", n);
         ws.record_tops = true;
         let got = plan.search_route(q, &mut ws);
         BOUNDED_RUNS.fetch_add(1, Ordering::Relaxed);

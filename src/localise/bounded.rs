@@ -30,16 +30,28 @@
 //!   for AR), and `L_j(s)` is the least bound of an edge into `s` (the
 //!   step's cost whatever the previous location). Exact edge costs are
 //!   computed only for the candidates and walks that need one (memoised).
-//! * `U_i` comes from a forward Viterbi pass over the lower bounds (the
-//!   best walks to the best few end states of every other step, re-scored
-//!   exactly, kept only if they are simple paths, so real candidates)
-//!   together with a small beam of such paths carried forward (long walks
-//!   often loop; the beam also covers the steps between). `U_i` is the
-//!   `top`-th best of them, or `+∞` when fewer are found (then nothing is
-//!   pruned up to step `i`).
-//! * After the search we check `score(top-th kept) ≤ U_i` at every step; it
-//!   implies `T_i ≤ U_i`, so the result is certified. If a check fails the
-//!   route is re-run on the tree engine (counted in [`BoundedPlan::fallbacks`]).
+//! * `U_i` comes from a small beam of real candidates (exactly scored
+//!   simple paths) carried forward from the best roots, and, up to the last
+//!   step where the beam does not find the route's own path among its best,
+//!   from a forward Viterbi pass over the lower bounds (the best walks to
+//!   the best few end states of every other step, re-scored exactly, kept
+//!   only if they are simple paths, so real candidates; long walks often
+//!   loop, and the beam covers the steps between). `U_i` is the `top`-th
+//!   best of them, or `+∞` when fewer are found (then nothing is pruned up
+//!   to step `i`).
+//! * Only the ranks are wanted, so `U_i` is then lowered to `Ŝ_i`, the
+//!   route's own path's exact score, where that is smaller: the first
+//!   correct candidate scores at most `Ŝ_i`, and a candidate scoring above
+//!   it cannot change the rank. On Union Square's ES S1 this keeps 104
+//!   candidates per route instead of 1 124, and 284 of the 500 routes skip
+//!   the Viterbi pass. (Not when the top candidates themselves are
+//!   recorded: then `U_i` stays, and the Viterbi covers every step.)
+//! * After the search we check at every step that the kept `top`-th best,
+//!   or else the first correct kept candidate, scores at most `U_i`:
+//!   everything scoring at most `U_i` is kept, so the first is then the
+//!   full search's top-k and the second has every candidate ranked before
+//!   it, and the rank is certified. If the check fails the route is re-run
+//!   on the tree engine (counted in [`BoundedPlan::fallbacks`]).
 //!
 //! The floor quirk of the culling formula (`floor(n/100·100)` may be `n−1`,
 //! dropping the worst candidate) needs the full count `n`, which pruning
@@ -686,11 +698,69 @@ impl<'a> BoundedPlan<'a> {
         // depend on the route: computed once per workspace and length.
         let key = (self.id, len);
         let dynamic = self.cfg.turns == TurnMode::Hard || b.static_rows != Some(key);
-        viterbi(self, b, n, len, k2, dynamic);
-        self.upper_bounds(query, b, n, len);
+        if dynamic {
+            walk_counts(self, b, n, len);
+        }
+        // `U` from the beam alone first, lowered to the route's own score
+        // where that is smaller; the Viterbi walks are added only up to the
+        // last step where the route's own path is not among the best few
+        // (`record_tops` needs the real top-k everywhere, so all of them).
+        let until = if ws.record_tops {
+            len
+        } else {
+            viterbi(self, b, n, 1, k2);
+            self.upper_bounds(query, b, len, 1);
+            self.lower_to_truth(query, b)
+        };
+        if until > 1 || ws.record_tops {
+            viterbi(self, b, n, until, k2);
+            self.upper_bounds(query, b, len, until);
+            if !ws.record_tops {
+                self.lower_to_truth(query, b);
+            }
+        }
         backward(self, b, n, len, dynamic);
         b.static_rows = (self.cfg.turns != TurnMode::Hard).then_some(key);
         self.forward(query, ws)
+    }
+
+    /// Lowers `U_i` to `Ŝ_i`, the exact score of the route's own path of
+    /// `i + 1` locations (a correct candidate, wherever it is one), where
+    /// that is smaller: a candidate scoring above a correct one cannot
+    /// change the rank (see [`BoundedPlan::forward`]'s check). Returns one
+    /// past the last step at which `Ŝ_i` is above `U_i` (the route's own
+    /// path not among the best found), 0 if none.
+    fn lower_to_truth(&self, query: Query<'_>, b: &mut BoundedWs) -> usize {
+        let sg = self.sg;
+        let route = query.route;
+        let mut until = 0;
+        let mut c = NONE;
+        for (i, &q) in route.iter().enumerate() {
+            c = if i == 0 {
+                let sc = costs_exact(&mut b.exact.memo, self.cost, 0, q, q);
+                b.ub_tree.push(q, NONE, sc, 0)
+            } else {
+                let v = route[i - 1];
+                let Some(o) = sg.graph.successors(v).iter().position(|&s| s == q) else {
+                    return route.len();
+                };
+                let qbit = query.turns.get(i - 1).copied();
+                let Some(pen) = sg.step_penalty(&b.ub_tree, c, v, (o, q), i, &self.cfg, qbit)
+                else {
+                    return route.len();
+                };
+                let d = self.step_exact(&mut b.exact, i, query, v, o, q);
+                let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
+                b.ub_tree.push(q, c, sc, o as u8)
+            };
+            let sc = b.ub_tree.score[c as usize];
+            if sc < b.u[i] {
+                b.u[i] = sc;
+            } else if sc > b.u[i] {
+                until = i + 1;
+            }
+        }
+        until
     }
 
     /// For an edge-cost model, step `i ≥ 1` from `qp` to `q`: per position,
@@ -744,9 +814,11 @@ impl<'a> BoundedPlan<'a> {
 
     /// `U_i`: the `top`-th best exact score among distinct real candidates
     /// at step `i`: the Viterbi walks to the best end states that are simple
-    /// paths, and a small beam of such paths carried forward (long walks
+    /// paths (at the steps before `until`, which the last [`viterbi`] pass
+    /// covered), and a small beam of such paths carried forward (long walks
     /// often loop, so the beam keeps `U` finite). `+∞` if fewer are found.
-    fn upper_bounds(&self, query: Query<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+    fn upper_bounds(&self, query: Query<'_>, b: &mut BoundedWs, len: usize, until: usize) {
+        let n = self.sg.graph.len();
         let sg = self.sg;
         let graph = sg.graph;
         // Exact integer costs (Hamming) tie heavily, and a beam of twice
@@ -784,8 +856,13 @@ impl<'a> BoundedPlan<'a> {
                     }
                 }
             }
-            // The Viterbi walks.
-            for c in b.cand_start[i]..b.cand_start[i + 1] {
+            // The Viterbi walks (up to `until`).
+            let walks = if i < until {
+                b.cand_start[i]..b.cand_start[i + 1]
+            } else {
+                0..0
+            };
+            for c in walks {
                 let p = b.cands[c].1;
                 let id = self.walk(query, b, n, i, p);
                 if id != NONE && !b.pool_ub.iter().any(|&x| same_path(&b.ub_tree, x, id)) {
@@ -993,14 +1070,20 @@ impl<'a> BoundedPlan<'a> {
                 self.fail_witness.fetch_add(1, AtOrd::Relaxed);
                 return None;
             }
-            if !complete && (top.len() < cfg.top || tree.score[top[cfg.top - 1] as usize] > u[i]) {
-                self.fail_bound.fetch_add(1, AtOrd::Relaxed);
-                return None;
-            }
             let rank = top
                 .iter()
                 .position(|&c| tree.matches(c, query.route, m, cfg.window))
                 .map_or(0, |k| (k + 1) as Rank);
+            // Everything scoring at most `U_i` is kept. That holds the top-k
+            // when its last scores at most `U_i`; else, when the first
+            // correct candidate does, everything ranked before it.
+            let within = |k: usize| tree.score[top[k] as usize] <= u[i];
+            let certified = (top.len() == cfg.top && within(cfg.top - 1))
+                || (!*record_tops && rank > 0 && within(rank as usize - 1));
+            if !complete && !certified {
+                self.fail_bound.fetch_add(1, AtOrd::Relaxed);
+                return None;
+            }
             ranks.push(rank);
             if *record_tops {
                 tops.push(top.iter().map(|&c| tree.path(c)).collect());
@@ -1460,6 +1543,8 @@ pub(crate) struct BoundedWs {
     cb: Vec<f64>,
     /// (plan id, length) whose route-independent reach and walk rows are held.
     static_rows: Option<(u64, usize)>,
+    /// Per step: `U_i`, lowered to the route's own score where that is
+    /// smaller (unless the top candidates are recorded).
     u: Vec<f64>,
     exact: ExactCosts,
     /// Viterbi walks materialised in `ub_tree` (node or [`NONE`]).
@@ -1641,7 +1726,7 @@ impl<V: Copy + Default> StampMap<V> {
 // Dense passes. Each has a portable body (`#[inline(always)]`) and, on
 // x86-64, an AVX2+FMA copy chosen at run time.
 
-dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, k: usize, dynamic: bool));
+dispatch!(viterbi, viterbi_avx2, viterbi_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, until: usize, k: usize));
 dispatch!(backward, backward_avx2, backward_body, (plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize, dynamic: bool));
 
 /// The `k` smallest finite values of `row` with their positions, ascending
@@ -1752,27 +1837,20 @@ struct ExcSoa {
 }
 
 /// The Viterbi walks feed [`BoundedPlan::upper_bounds`] at every
-/// `WALK_EVERY`-th step (and the last); the beam carries them over the steps
-/// between. Selecting the best end positions costs more than the rest of a
+/// `WALK_EVERY`-th step (and the last it reaches); the beam carries them
+/// over the steps between. Selecting the best end positions costs more than the rest of a
 /// step's Viterbi pass, and the beam's candidates one step on bound `U`
 /// almost as well: on Union Square at 2 the kept candidates grow 4 % (ES S1)
 /// to 17 % (BSD) and a route's search takes 9–13 % less time; at 3 the
 /// growth (28 %, 33 %) eats the gain.
 const WALK_EVERY: usize = 2;
 
-/// Forward Viterbi over the lower bounds (walks, hard turns respected):
-/// back-pointers and the `k` best end positions of step 0, of every
-/// [`WALK_EVERY`]-th step and of the last (none at the others).
+/// Forward Viterbi over the lower bounds (walks, hard turns respected) for
+/// the steps before `until`: back-pointers and the `k` best end positions
+/// of step 0, of every [`WALK_EVERY`]-th step and of the last (none at the
+/// others).
 #[inline(always)]
-fn viterbi_body(
-    plan: &BoundedPlan<'_>,
-    b: &mut BoundedWs,
-    n: usize,
-    len: usize,
-    k: usize,
-    dynamic: bool,
-) {
-    let lay = &plan.sg.layout;
+fn viterbi_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, until: usize, k: usize) {
     let BoundedWs {
         lb,
         lb_units,
@@ -1783,9 +1861,6 @@ fn viterbi_body(
         qs,
         cands,
         cand_start,
-        ca,
-        cb,
-        walks_n,
         mins,
         ..
     } = b;
@@ -1799,37 +1874,8 @@ fn viterbi_body(
     }
     smallest(fa, k, cands, mins);
     cand_start.push(cands.len());
-    if dynamic {
-        walks_n.clear();
-        walks_n.push(n as f64);
-        ca.clear();
-        ca.resize(n, 1.0);
-        cb.resize(n, 0.0);
-    }
-    for i in 1..len {
+    for i in 1..until {
         let qk = qs[i - 1] as usize;
-        // Walk counts (an upper bound of the full search's candidate count).
-        if dynamic {
-            let allow = &plan.chain_allow[qk];
-            cb[0] = 0.0;
-            for ((o, &c), &al) in cb[1..n].iter_mut().zip(&ca[..n - 1]).zip(&allow[..n - 1]) {
-                *o = if al != 0 { c } else { 0.0 };
-            }
-            for (e, &al) in lay.exc.iter().zip(&plan.exc_allow[qk]) {
-                if al {
-                    cb[e.to as usize] += ca[e.from as usize];
-                }
-            }
-            let mut acc = [0.0f64; 8];
-            let mut it = cb.chunks_exact(8);
-            for c in &mut it {
-                for j in 0..8 {
-                    acc[j] += c[j];
-                }
-            }
-            walks_n.push(acc.iter().sum::<f64>() + it.remainder().iter().sum::<f64>());
-            std::mem::swap(ca, cb);
-        }
         let pen = &plan.chain_pen32[qk][..n];
         let li = rows.get(i);
         let (lq, unit) = (&li.q[..n], li.unit);
@@ -1846,11 +1892,51 @@ fn viterbi_body(
             &mut fb[..n],
             bpi,
         );
-        if i % WALK_EVERY == 0 || i + 1 == len {
+        if i % WALK_EVERY == 0 || i + 1 == until {
             smallest(fb, k, cands, mins);
         }
         cand_start.push(cands.len());
         std::mem::swap(fa, fb);
+    }
+}
+
+/// Walk counts per step (upper bounds of the full search's candidate
+/// counts, hard turns respected) into `walks_n`.
+fn walk_counts(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize) {
+    let lay = &plan.sg.layout;
+    let BoundedWs {
+        qs,
+        walks_n,
+        ca,
+        cb,
+        ..
+    } = b;
+    walks_n.clear();
+    walks_n.push(n as f64);
+    ca.clear();
+    ca.resize(n, 1.0);
+    cb.resize(n, 0.0);
+    for i in 1..len {
+        let qk = qs[i - 1] as usize;
+        let allow = &plan.chain_allow[qk];
+        cb[0] = 0.0;
+        for ((o, &c), &al) in cb[1..n].iter_mut().zip(&ca[..n - 1]).zip(&allow[..n - 1]) {
+            *o = if al != 0 { c } else { 0.0 };
+        }
+        for (e, &al) in lay.exc.iter().zip(&plan.exc_allow[qk]) {
+            if al {
+                cb[e.to as usize] += ca[e.from as usize];
+            }
+        }
+        let mut acc = [0.0f64; 8];
+        let mut it = cb.chunks_exact(8);
+        for c in &mut it {
+            for j in 0..8 {
+                acc[j] += c[j];
+            }
+        }
+        walks_n.push(acc.iter().sum::<f64>() + it.remainder().iter().sum::<f64>());
+        std::mem::swap(ca, cb);
     }
 }
 
