@@ -105,6 +105,7 @@ use super::search::{
     TurnMode, Workspace, cull, down_f32, search_route_with, select_top, turn_penalty, turn_rule,
 };
 use super::simd::dispatch;
+use super::spare::Spare;
 
 /// The most memory the rows shared by an evaluation's routes may take.
 const ROW_CACHE_BYTES: usize = 512 << 20;
@@ -124,36 +125,13 @@ struct RowCache {
     units: Vec<f32>,
 }
 
-/// The largest row buffer kept for the next evaluation ([`SPARE_ROWS`]).
-const SPARE_ROWS_BYTES: usize = 128 << 20;
-
 /// The rows' buffer of the last evaluation that dropped its plan, for the
-/// next one. A fresh 44 MB buffer (Union Square) costs some 11 000 page
-/// faults, half of the rows' preparation; `yah eval` runs a dozen
-/// evaluations in one process.
-static SPARE_ROWS: std::sync::Mutex<Vec<u16>> = std::sync::Mutex::new(Vec::new());
-
-/// A buffer of `len` values for [`RowCache::rows`], the spare one if there
-/// is one. Its old values stay: every one is written before it is read.
-fn take_rows(len: usize) -> Vec<u16> {
-    let mut rows = std::mem::take(&mut *SPARE_ROWS.lock().unwrap_or_else(|e| e.into_inner()));
-    if rows.len() < len {
-        rows.resize(len, 0);
-    } else {
-        rows.truncate(len);
-    }
-    rows
-}
+/// next one (at most 128 MB kept).
+static SPARE_ROWS: Spare<u16> = Spare::new(128 << 20);
 
 impl Drop for RowCache {
     fn drop(&mut self) {
-        if self.rows.capacity() * 2 > SPARE_ROWS_BYTES {
-            return;
-        }
-        let mut spare = SPARE_ROWS.lock().unwrap_or_else(|e| e.into_inner());
-        if spare.capacity() < self.rows.capacity() {
-            *spare = std::mem::take(&mut self.rows);
-        }
+        SPARE_ROWS.give(&mut self.rows);
     }
 }
 
@@ -553,7 +531,7 @@ impl<'a> BoundedPlan<'a> {
         if jobs.len().saturating_mul(n * 4) > ROW_CACHE_BYTES || 3 * jobs.len() > 2 * total {
             return self;
         }
-        let mut rows = take_rows(jobs.len() * n);
+        let mut rows = SPARE_ROWS.take(jobs.len() * n);
         let mut units = vec![0f32; jobs.len()];
         // A few rows per task: a model may compute them together
         // ([`RowBounds::rows`]).

@@ -19,6 +19,7 @@ pub mod results;
 pub mod search;
 pub mod simd;
 pub mod simulate;
+mod spare;
 pub mod straight;
 pub mod var;
 

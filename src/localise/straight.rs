@@ -22,6 +22,7 @@ use super::search::{
     CostModel, EdgeRows, NONE, Query, Rank, SearchConfig, SearchGraph, StepBufs, StepCosts, Tree,
     TurnMode, full_row, offer_top,
 };
+use super::spare::Spare;
 
 /// The most nodes a forest holds (13 bytes each); a route goes on in the
 /// tree engine below the deepest level kept.
@@ -46,6 +47,16 @@ struct SharedRows {
 
 /// The most bytes of [`SharedRows`] (818 rows, 33 MB, on Union Square).
 const SHARED_ROW_BYTES: usize = 64 << 20;
+
+/// The shared rows' buffer of the last evaluation that dropped its forest,
+/// for the next one.
+static SPARE_ROWS: Spare<f64> = Spare::new(SHARED_ROW_BYTES);
+
+impl Drop for SharedRows {
+    fn drop(&mut self) {
+        SPARE_ROWS.give(&mut self.rows);
+    }
+}
 
 /// How many prefixes must score a query location for its row to be
 /// shared. A shared row costs one computation for the evaluation and one
@@ -170,7 +181,7 @@ impl StraightForest {
         if qs.is_empty() {
             return self;
         }
-        let mut rows = vec![0.0; qs.len() * n];
+        let mut rows = SPARE_ROWS.take(qs.len() * n);
         rows.par_chunks_mut(n)
             .zip(&qs)
             .for_each_init(Vec::new, |buf, (out, &q)| {
