@@ -14,6 +14,7 @@ pub mod cmd;
 pub mod cost;
 pub mod golden;
 pub mod npy;
+mod order;
 mod qrow;
 pub mod results;
 pub mod search;
@@ -87,24 +88,22 @@ pub fn localise_engine(
 ) -> RouteRanks {
     let (plan, edge_rows, forest) = engines(sg, routes, turns, cost, cfg, engine);
     let bar = crate::progress::bar(routes.routes.len() as u64, method);
-    let ranks = routes
-        .routes
-        .par_iter()
-        .enumerate()
-        .map(|(r, route)| {
-            let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
-            let q = Query { route, turns: bits };
-            let out = with_workspace(|ws| match &plan {
-                Some(p) => p.search_route(q, ws),
-                None => {
-                    let (rows, forest) = (edge_rows.as_deref(), forest.as_ref());
-                    search_route_prefixed(sg, cost, rows, forest, cfg, q, ws)
-                }
-            });
-            bar.inc(1);
-            out
-        })
-        .collect();
+    let ranks = each_route(routes, |r| {
+        let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
+        let q = Query {
+            route: &routes.routes[r],
+            turns: bits,
+        };
+        let out = with_workspace(|ws| match &plan {
+            Some(p) => p.search_route(q, ws),
+            None => {
+                let (rows, forest) = (edge_rows.as_deref(), forest.as_ref());
+                search_route_prefixed(sg, cost, rows, forest, cfg, q, ws)
+            }
+        });
+        bar.inc(1);
+        out
+    });
     bar.finish_and_clear();
     if let Some(p) = &plan
         && p.fallbacks() > 0
@@ -121,6 +120,17 @@ pub fn localise_engine(
         top: cfg.top,
         ranks,
     }
+}
+
+/// Runs `search` on every route index, in parallel and in the order of
+/// [`order::by_overlap`] (routes sharing locations one after the other, so
+/// that their shared rows are still in cache), and returns the results in
+/// route order.
+fn each_route<T: Send>(routes: &Routes, search: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let order = order::by_overlap(&routes.routes);
+    let mut out: Vec<(u32, T)> = order.par_iter().map(|&r| (r, search(r as usize))).collect();
+    out.sort_unstable_by_key(|&(r, _)| r);
+    out.into_iter().map(|(_, t)| t).collect()
 }
 
 /// Runs `f` with this thread's search workspace. Its buffers (about 1.5 MB
@@ -206,31 +216,29 @@ pub fn top1_paths(
     // hard turn constraint took most of a calibrated `--method ar --turns`
     // run.
     let (plan, edge_rows, forest) = engines(sg, routes, turns, cost, cfg, Engine::Auto);
-    routes
-        .routes
-        .par_iter()
-        .enumerate()
-        .map(|(r, route)| {
-            let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
-            let q = Query { route, turns: bits };
-            with_workspace(|ws| {
-                ws.record_tops = true;
-                match &plan {
-                    Some(p) => p.search_route(q, ws),
-                    None => {
-                        let (rows, forest) = (edge_rows.as_deref(), forest.as_ref());
-                        search_route_prefixed(sg, cost, rows, forest, cfg, q, ws)
-                    }
-                };
-                ws.record_tops = false;
-                ws.tops
-                    .last()
-                    .and_then(|t| t.first())
-                    .cloned()
-                    .unwrap_or_default()
-            })
+    each_route(routes, |r| {
+        let bits = turns.map_or(&[][..], |t| &t.bits[r][..]);
+        let q = Query {
+            route: &routes.routes[r],
+            turns: bits,
+        };
+        with_workspace(|ws| {
+            ws.record_tops = true;
+            match &plan {
+                Some(p) => p.search_route(q, ws),
+                None => {
+                    let (rows, forest) = (edge_rows.as_deref(), forest.as_ref());
+                    search_route_prefixed(sg, cost, rows, forest, cfg, q, ws)
+                }
+            };
+            ws.record_tops = false;
+            ws.tops
+                .last()
+                .and_then(|t| t.first())
+                .cloned()
+                .unwrap_or_default()
         })
-        .collect()
+    })
 }
 
 /// Pseudo-matches: per route, (query location, map location) along `paths`
