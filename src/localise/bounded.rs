@@ -799,14 +799,13 @@ impl<'a> BoundedPlan<'a> {
         let n = self.sg.graph.len();
         let sg = self.sg;
         let graph = sg.graph;
-        // Exact integer costs (Hamming) tie heavily, and a beam of twice
-        // `top` often ends among ties above the `top`-th best: on Union
-        // Square's BSD a beam of six times `top` keeps 43 % fewer candidates
-        // in the pruned search (6.3 M over the 500 routes at 10, 3.6 M at
-        // 30, for 0.4 M more beam nodes). Real-valued costs gain no more
-        // than the beam costs (ES: 0.54 M kept at 10, 0.39 M at 30, for 0.4
-        // M more).
-        let width = if self.rows.exact() { 6 } else { 2 } * self.cfg.top;
+        // Twice `top`. With `U` lowered to the route's own score a wider
+        // beam buys little: on Union Square's BSD, six times `top` kept 6 077
+        // candidates per route against 6 754 at twice, but its own search
+        // cost more than that saved (least of 5 one-thread runs: 598 against
+        // 559 µs per route). (Before the lowering, six times `top` kept 43 %
+        // fewer there, for integer costs' ties.)
+        let width = 2 * self.cfg.top;
         b.u.clear();
         b.walks.reset();
         b.exact.memo.reset();
