@@ -935,6 +935,7 @@ impl<'a> BoundedPlan<'a> {
             g,
             reach,
             unc,
+            path_bits,
             walks_n,
             u,
             exact,
@@ -996,6 +997,8 @@ impl<'a> BoundedPlan<'a> {
         let mut dropped = n - cur.len();
         unc.clear();
         unc.resize(tree.loc.len(), false);
+        path_bits.clear();
+        path_bits.extend(tree.loc.iter().map(|&v| loc_bit(v)));
         let mut ranks = Vec::with_capacity(len);
         for i in 0..len {
             let m = i + 1;
@@ -1078,8 +1081,13 @@ impl<'a> BoundedPlan<'a> {
                 let v = tree.loc[ci];
                 let base = tree.score[ci];
                 let certain = !unc[ci];
+                let bits = path_bits[ci];
+                let edges = sg.edge_start[v as usize] as usize;
                 for (o, &s) in graph.successors(v).iter().enumerate() {
-                    let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
+                    // The walk up the path only where the path's bits allow
+                    // `s` on it.
+                    let revisits = || bits & loc_bit(s) != 0 && tree.on_path(c, s);
+                    let Some(penalty) = sg.step_rule(edges + o, m, cfg, qbit, revisits) else {
                         continue;
                     };
                     let p2 = lay.pos[s as usize] as usize;
@@ -1111,8 +1119,11 @@ impl<'a> BoundedPlan<'a> {
                 }
             }
             unc.resize(tree.loc.len(), false);
+            path_bits.resize(tree.loc.len(), 0);
             for &c in next.iter() {
-                unc[c as usize] = unc[tree.parent[c as usize] as usize];
+                let (c, p) = (c as usize, tree.parent[c as usize] as usize);
+                unc[c] = unc[p];
+                path_bits[c] = path_bits[p] | loc_bit(tree.loc[c]);
             }
             std::mem::swap(cur, next);
         }
@@ -1474,6 +1485,15 @@ fn pred(lay: &Layout, bp_row: &[u8], p: u32) -> (u32, u32) {
     }
 }
 
+/// One of 64 bits for location `v` (a multiplicative hash): a path whose
+/// bits lack `v`'s cannot contain `v`, so most revisit checks of the
+/// pruned search skip their walk up the path (a BSD route on Union Square
+/// walked some 14 000 parent links in them).
+#[inline]
+fn loc_bit(v: u32) -> u64 {
+    1u64 << (v.wrapping_mul(0x9E37_79B9) >> 26)
+}
+
 /// Whether two nodes of one tree (same step) hold the same path.
 fn same_path(tree: &Tree, mut a: u32, mut b: u32) -> bool {
     while a != b {
@@ -1505,6 +1525,8 @@ pub(crate) struct BoundedWs {
     reach: Vec<u16>,
     /// Per tree node: possibly dropped by the full search's floor quirk.
     unc: Vec<bool>,
+    /// Per tree node: the [`loc_bit`]s of its path's locations.
+    path_bits: Vec<u64>,
     /// Viterbi back-pointer codes, `len × n`.
     bp: Vec<u8>,
     fa: Vec<f32>,
