@@ -9,10 +9,10 @@ use super::simd;
 pub struct DescriptorCost<'a> {
     /// The descriptors.
     pub features: &'a FeaturePair,
-    /// The map descriptors as `f64` columns ([`simd::map_columns`]): whole
-    /// rows (the tree engine's early steps) are then vectorised and need no
+    /// The map descriptors as columns ([`simd::map_columns`]): whole rows
+    /// (the tree engine's early steps) are then vectorised and need no
     /// transposition of their own. Empty if the two sides' dimensions differ.
-    columns: Vec<f64>,
+    columns: Vec<f32>,
     /// Per query location, the first with the same image descriptor
     /// ([`CostModel::query_class`]).
     classes: Vec<u32>,

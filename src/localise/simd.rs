@@ -293,15 +293,17 @@ pub fn euclid_exact_row(x: &[f32], map: &[f32], out: &mut [f64]) {
     euclid_exact_cols(x, &map_columns(map, x.len()), out);
 }
 
-/// Map descriptors (`dim` values per row) as `f64` columns, dimension-major
+/// Map descriptors (`dim` values per row) as columns, dimension-major
 /// (`dim × rows`): the layout in which [`euclid_exact_cols`] runs over
-/// contiguous rows.
-pub fn map_columns(map: &[f32], dim: usize) -> Vec<f64> {
+/// contiguous rows. Kept in `f32` (widened exactly to `f64` as they are
+/// read): a whole row of costs streams the columns from the cache, half
+/// as many bytes as in `f64`.
+pub fn map_columns(map: &[f32], dim: usize) -> Vec<f32> {
     let rows = map.len().checked_div(dim).unwrap_or(0);
     let mut cols = vec![0.0; dim * rows];
     for (r, row) in map.chunks_exact(dim.max(1)).take(rows).enumerate() {
         for (d, &y) in row.iter().enumerate() {
-            cols[d * rows + r] = f64::from(y);
+            cols[d * rows + r] = y;
         }
     }
     cols
@@ -312,7 +314,7 @@ pub fn map_columns(map: &[f32], dim: usize) -> Vec<f64> {
 /// same order as [`super::golden::step_cost`], so the bits are the same; 32
 /// rows at a time, so the additions of different rows overlap instead of
 /// waiting on one another.
-pub fn euclid_exact_cols(x: &[f32], cols: &[f64], out: &mut [f64]) {
+pub fn euclid_exact_cols(x: &[f32], cols: &[f32], out: &mut [f64]) {
     euclid_exact(x, cols, out);
 }
 
@@ -320,32 +322,31 @@ pub fn euclid_exact_cols(x: &[f32], cols: &[f64], out: &mut [f64]) {
 /// of one query descriptor `x` against map columns ([`map_columns`]); `out`
 /// is as long as the map has rows. Counts are small integers, exact in any
 /// order.
-pub fn hamming_exact_cols(x: &[f32], cols: &[f64], out: &mut [f64]) {
+pub fn hamming_exact_cols(x: &[f32], cols: &[f32], out: &mut [f64]) {
     hamming_exact(x, cols, out);
 }
 
-dispatch!(hamming_exact, hamming_exact_avx2, hamming_exact_body, (x: &[f32], cols: &[f64], out: &mut [f64]));
+dispatch!(hamming_exact, hamming_exact_avx2, hamming_exact_body, (x: &[f32], cols: &[f32], out: &mut [f64]));
 
 #[inline(always)]
-fn hamming_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
+fn hamming_exact_body(x: &[f32], cols: &[f32], out: &mut [f64]) {
     let rows = out.len();
     out.fill(0.0);
     if rows == 0 {
         return;
     }
     for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
-        let xd = f64::from(xd);
         for (o, &y) in out.iter_mut().zip(col) {
             *o += f64::from(u8::from(xd != y));
         }
     }
 }
 
-dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], cols: &[f64], out: &mut [f64]));
+dispatch!(euclid_exact, euclid_exact_avx2, euclid_exact_body, (x: &[f32], cols: &[f32], out: &mut [f64]));
 
 #[inline(always)]
-fn euclid_exact_body(x: &[f32], cols: &[f64], out: &mut [f64]) {
-    lane_sums::<f32, true>(x, cols, out);
+fn euclid_exact_body(x: &[f32], cols: &[f32], out: &mut [f64]) {
+    lane_sums::<f32, f32, true>(x, cols, out);
 }
 
 /// Squared Euclidean distances of one `f64` vector `x` against columns
@@ -360,14 +361,18 @@ dispatch!(sq_dist, sq_dist_avx2, sq_dist_body, (x: &[f64], cols: &[f64], out: &m
 
 #[inline(always)]
 fn sq_dist_body(x: &[f64], cols: &[f64], out: &mut [f64]) {
-    lane_sums::<f64, false>(x, cols, out);
+    lane_sums::<f64, f64, false>(x, cols, out);
 }
 
 /// Per row `r`, `Σ_d (x_d − cols[d][r])²` in `f64` (its root if `ROOT`),
 /// each lane summing in dimension order from `−0.0`; 32 rows at a time, so
 /// the additions of different rows overlap.
 #[inline(always)]
-fn lane_sums<X: Copy + Into<f64>, const ROOT: bool>(x: &[X], cols: &[f64], out: &mut [f64]) {
+fn lane_sums<X: Copy + Into<f64>, C: Copy + Into<f64>, const ROOT: bool>(
+    x: &[X],
+    cols: &[C],
+    out: &mut [f64],
+) {
     const LANES: usize = 32;
     let (rows, dim) = (out.len(), x.len());
     let finish = |a: f64| if ROOT { a.sqrt() } else { a };
@@ -383,7 +388,7 @@ fn lane_sums<X: Copy + Into<f64>, const ROOT: bool>(x: &[X], cols: &[f64], out: 
         for (col, &xd) in cols.chunks_exact(rows).zip(x) {
             let xd: f64 = xd.into();
             for (a, &y) in acc.iter_mut().zip(&col[b * LANES..(b + 1) * LANES]) {
-                let u = xd - y;
+                let u = xd - y.into();
                 *a += u * u;
             }
         }
@@ -394,7 +399,7 @@ fn lane_sums<X: Copy + Into<f64>, const ROOT: bool>(x: &[X], cols: &[f64], out: 
     for (j, o) in out.iter_mut().enumerate().skip(full) {
         let mut a = -0.0f64;
         for (col, &xd) in cols.chunks_exact(rows).zip(x) {
-            let u = xd.into() - col[j];
+            let u = xd.into() - col[j].into();
             a += u * u;
         }
         *o = finish(a);
@@ -498,7 +503,8 @@ mod exact_tests {
                 .map(|_| f64::from(next()) + f64::from(next()) * 1e-7)
                 .collect();
             let mut out = vec![f64::NAN; rows];
-            sq_dist_cols(&x, &map_columns(&map, dim), &mut out);
+            let cols: Vec<f64> = map_columns(&map, dim).into_iter().map(f64::from).collect();
+            sq_dist_cols(&x, &cols, &mut out);
             for (r, &o) in out.iter().enumerate() {
                 let want: f64 = x
                     .iter()
