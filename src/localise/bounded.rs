@@ -1023,12 +1023,17 @@ impl<'a> BoundedPlan<'a> {
                 if quirk_possible {
                     drops.push(i);
                 }
-                let worst = cur
-                    .iter()
-                    .copied()
-                    .filter(|&c| !unc[c as usize])
-                    .max_by(|&a, &b| tree.cmp(a, b));
-                if let (true, Some(worst)) = (quirk_possible, worst) {
+                // (Found only where a drop is possible: with ties, each
+                // comparison may climb the paths.)
+                let worst = quirk_possible
+                    .then(|| {
+                        cur.iter()
+                            .copied()
+                            .filter(|&c| !unc[c as usize])
+                            .max_by(|&a, &b| tree.cmp(a, b))
+                    })
+                    .flatten();
+                if let Some(worst) = worst {
                     // Each earlier possible drop may have taken one witness
                     // lineage; one more witness worse than every certain
                     // kept candidate shows this drop takes none of ours.
