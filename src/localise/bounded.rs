@@ -714,23 +714,18 @@ impl<'a> BoundedPlan<'a> {
         let mut until = 0;
         let mut c = NONE;
         for (i, &q) in route.iter().enumerate() {
-            c = if i == 0 {
-                let sc = costs_exact(&mut b.exact.memo, self.cost, 0, q, q);
-                b.ub_tree.push(q, NONE, sc, 0)
-            } else {
-                let v = route[i - 1];
-                let Some(o) = sg.graph.successors(v).iter().position(|&s| s == q) else {
-                    return route.len();
-                };
-                let qbit = query.turns.get(i - 1).copied();
-                let Some(pen) = sg.step_penalty(&b.ub_tree, c, v, (o, q), i, &self.cfg, qbit)
-                else {
-                    return route.len();
-                };
-                let d = self.step_exact(&mut b.exact, i, query, v, o, q);
-                let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
-                b.ub_tree.push(q, c, sc, o as u8)
+            let o = match i {
+                0 => Some(0),
+                _ => sg
+                    .graph
+                    .successors(route[i - 1])
+                    .iter()
+                    .position(|&s| s == q),
             };
+            let Some(node) = o.and_then(|o| self.ub_node(query, b, i, c, (o, q))) else {
+                return route.len();
+            };
+            c = node;
             let sc = b.ub_tree.score[c as usize];
             if sc < b.u[i] {
                 b.u[i] = sc;
@@ -739,6 +734,33 @@ impl<'a> BoundedPlan<'a> {
             }
         }
         until
+    }
+
+    /// A node of the bound tree for a real candidate, exactly scored: at
+    /// step 0 the root at `s`; else the step from node `parent` to `s`, its
+    /// `o`-th successor, or `None` where the turn and revisit rules forbid
+    /// it. The one extension the beam, the walks and the route's own path
+    /// share.
+    fn ub_node(
+        &self,
+        query: Query<'_>,
+        b: &mut BoundedWs,
+        i: usize,
+        parent: u32,
+        (o, s): (usize, u32),
+    ) -> Option<u32> {
+        if i == 0 {
+            let c = costs_exact(&mut b.exact.memo, self.cost, 0, query.route[0], s);
+            return Some(b.ub_tree.push(s, NONE, c, 0));
+        }
+        let v = b.ub_tree.loc[parent as usize];
+        let qbit = query.turns.get(i - 1).copied();
+        let pen = self
+            .sg
+            .step_penalty(&b.ub_tree, parent, v, (o, s), i, &self.cfg, qbit)?;
+        let d = self.step_exact(&mut b.exact, i, query, v, o, s);
+        let sc = b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
+        Some(b.ub_tree.push(s, parent, sc, o as u8))
     }
 
     /// For an edge-cost model, step `i ≥ 1` from `qp` to `q`: per position,
@@ -816,20 +838,13 @@ impl<'a> BoundedPlan<'a> {
             b.pool_ub.clear();
             // The beam, one step on.
             if i > 0 {
-                let qbit = query.turns.get(i - 1).copied();
                 for k in 0..b.beam.len() {
                     let c = b.beam[k];
                     let v = b.ub_tree.loc[c as usize];
                     for (o, &s) in graph.successors(v).iter().enumerate() {
-                        let Some(pen) =
-                            sg.step_penalty(&b.ub_tree, c, v, (o, s), i, &self.cfg, qbit)
-                        else {
-                            continue;
-                        };
-                        let d = self.step_exact(&mut b.exact, i, query, v, o, s);
-                        let sc = b.ub_tree.score[c as usize] + if pen != 0.0 { pen + d } else { d };
-                        let id = b.ub_tree.push(s, c, sc, o as u8);
-                        b.pool_ub.push(id);
+                        if let Some(id) = self.ub_node(query, b, i, c, (o, s)) {
+                            b.pool_ub.push(id);
+                        }
                     }
                 }
             }
@@ -870,8 +885,7 @@ impl<'a> BoundedPlan<'a> {
         let lay = &self.sg.layout;
         let w = lay.node[p as usize];
         let id = if i == 0 {
-            let c = costs_exact(&mut b.exact.memo, self.cost, 0, query.route[0], w);
-            b.ub_tree.push(w, NONE, c, 0)
+            self.ub_node(query, b, 0, NONE, (0, w))
         } else {
             let (pp, e) = pred(lay, &b.bp[i * n..(i + 1) * n], p);
             let parent = if pp == NONE {
@@ -879,26 +893,15 @@ impl<'a> BoundedPlan<'a> {
             } else {
                 self.walk(query, b, n, i - 1, pp)
             };
-            if parent == NONE {
-                NONE
-            } else {
-                let v = lay.node[pp as usize];
-                let ord = (e - self.sg.edge_start[v as usize]) as u8;
-                let qbit = query.turns.get(i - 1).copied();
-                let step = (ord as usize, w);
-                if let Some(pen) = self
-                    .sg
-                    .step_penalty(&b.ub_tree, parent, v, step, i, &self.cfg, qbit)
-                {
-                    let d = self.step_exact(&mut b.exact, i, query, v, ord as usize, w);
-                    let sc =
-                        b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
-                    b.ub_tree.push(w, parent, sc, ord)
-                } else {
-                    NONE
-                }
-            }
-        };
+            (parent != NONE)
+                .then(|| {
+                    let v = lay.node[pp as usize];
+                    let o = (e - self.sg.edge_start[v as usize]) as usize;
+                    self.ub_node(query, b, i, parent, (o, w))
+                })
+                .flatten()
+        }
+        .unwrap_or(NONE);
         b.walks.insert(key, id);
         id
     }
