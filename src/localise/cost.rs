@@ -74,6 +74,10 @@ impl CostModel for DescriptorCost<'_> {
         debug_assert_eq!(out.len(), n);
     }
 
+    fn costs(&self, _step: usize, q: u32, locs: &[u32], out: &mut [f64]) {
+        self.features.costs(q, locs, out);
+    }
+
     fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
         pair_bounds(self.features, order)
     }
@@ -167,6 +171,33 @@ impl<'a> FusedCost<'a> {
     }
 }
 
+impl FusedCost<'_> {
+    /// Fuses `len` costs of every pair, each pair's written by `part(k,
+    /// buffer)`, into `out`: divided and summed in [`CostModel::cost`]'s
+    /// order. The sum starts from the first term itself, which is what
+    /// `Sum`'s `+0.0` or `−0.0` start gives too, since no distance is
+    /// `−0.0`; a property test holds the two bit for bit.
+    fn fuse(&self, out: &mut Vec<f64>, len: usize, mut part: impl FnMut(usize, &mut Vec<f64>)) {
+        if self.parts.is_empty() {
+            out.clear();
+            out.resize(len, std::iter::empty::<f64>().sum());
+            return;
+        }
+        part(0, out);
+        let s0 = self.scales[0];
+        for o in out.iter_mut() {
+            *o /= s0;
+        }
+        let mut buf = Vec::new();
+        for (k, &s) in self.scales.iter().enumerate().skip(1) {
+            part(k, &mut buf);
+            for (o, &x) in out.iter_mut().zip(&buf) {
+                *o += x / s;
+            }
+        }
+    }
+}
+
 impl CostModel for FusedCost<'_> {
     fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
         self.parts
@@ -185,30 +216,22 @@ impl CostModel for FusedCost<'_> {
     }
 
     /// Each pair's whole exact row (vectorised, bit-identical to its single
-    /// costs), divided and summed in [`Self::cost`]'s order: the tree engine
-    /// scores whole rows at its dense steps, and one location at a time took
-    /// about twice as long under the hard turn constraint. The sum starts
-    /// from the first term itself, which is what `Sum`'s `+0.0` or `−0.0`
-    /// start gives too, since no distance is `−0.0`; a property test holds
-    /// the two bit for bit.
+    /// costs), fused as in [`Self::cost`] ([`FusedCost::fuse`]): the tree
+    /// engine scores whole rows at its dense steps, and one location at a
+    /// time took about twice as long under the hard turn constraint.
     fn cost_row(&self, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
-        let Some((first, rest)) = self.rows.split_first() else {
-            out.clear();
-            out.resize(n, std::iter::empty::<f64>().sum());
-            return;
-        };
-        first.cost_row(step, q, out, n);
-        let s0 = self.scales[0];
-        for o in out.iter_mut() {
-            *o /= s0;
-        }
-        let mut part = Vec::new();
-        for (r, &s) in rest.iter().zip(&self.scales[1..]) {
-            r.cost_row(step, q, &mut part, n);
-            for (o, &x) in out.iter_mut().zip(&part) {
-                *o += x / s;
-            }
-        }
+        self.fuse(out, n, |k, part| self.rows[k].cost_row(step, q, part, n));
+    }
+
+    /// Each pair's costs together ([`FeaturePair::costs`]), fused as in
+    /// [`Self::cost`].
+    fn costs(&self, _step: usize, q: u32, locs: &[u32], out: &mut [f64]) {
+        let mut sum = Vec::new();
+        self.fuse(&mut sum, locs.len(), |k, part| {
+            part.resize(locs.len(), 0.0);
+            self.parts[k].costs(q, locs, part);
+        });
+        out.copy_from_slice(&sum);
     }
 
     fn bounds<'s>(&'s self, order: &[u32]) -> Box<dyn RowBounds + 's> {
@@ -306,6 +329,27 @@ mod tests {
                 data: vec![0.0, 1.0, 1.0, 0.0],
             },
             metric,
+        }
+    }
+
+    /// Costs at a list of locations are bit for bit the single costs, for
+    /// Euclidean and Hamming pairs and their fusion.
+    #[test]
+    fn listed_costs_are_the_single_costs() {
+        let image = [0.3, -1.5, 2.0, 0.25, 1.0, 0.0, -0.0, 7.5];
+        let es = pair(&image, Metric::Euclidean);
+        let bsd = pair(&image, Metric::Hamming);
+        let (d_es, d_bsd) = (DescriptorCost::new(&es), DescriptorCost::new(&bsd));
+        let fused = FusedCost::new(vec![&es, &bsd]);
+        let locs: Vec<u32> = (0..19).map(|k| (k * 7 % 3) % 2).collect();
+        for model in [&d_es as &dyn CostModel, &d_bsd, &fused] {
+            for q in 0..4 {
+                let mut out = vec![f64::NAN; locs.len()];
+                model.costs(0, q, &locs, &mut out);
+                for (&o, &v) in out.iter().zip(&locs) {
+                    assert_eq!(o.to_bits(), model.cost(0, q, v).to_bits(), "q {q} v {v}");
+                }
+            }
         }
     }
 

@@ -251,6 +251,23 @@ impl FeaturePair {
         )
     }
 
+    /// [`FeaturePair::cost`] of query location `q` against each map row in
+    /// `locs`, into `out`: Euclidean costs several at a time
+    /// ([`super::simd::euclid_exact_gather`]), the same bits.
+    pub fn costs(&self, q: u32, locs: &[u32], out: &mut [f64]) {
+        match self.metric {
+            Metric::Euclidean if self.image.dim == self.map.dim => {
+                let x = self.image.row(q as usize);
+                super::simd::euclid_exact_gather(x, &self.map.data, locs, out);
+            }
+            _ => {
+                for (o, &v) in out.iter_mut().zip(locs) {
+                    *o = self.cost(q, v);
+                }
+            }
+        }
+    }
+
     /// The cost of matching query location `q`'s image against every map row
     /// (the same values as [`FeaturePair::cost`], computed together).
     pub fn cost_row(&self, q: u32, out: &mut Vec<f64>) {

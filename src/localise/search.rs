@@ -97,6 +97,16 @@ pub trait CostModel: Sync {
         out.extend((0..n as u32).map(|v| self.cost(step, q, v)));
     }
 
+    /// [`CostModel::cost`] of each of the map locations `locs`, into `out`
+    /// (as long), exactly the same values: a model may compute several
+    /// together faster than one by one (a single descriptor cost is a chain
+    /// of dependent additions).
+    fn costs(&self, step: usize, q: u32, locs: &[u32], out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(locs) {
+            *o = self.cost(step, q, v);
+        }
+    }
+
     /// Whether every step cost is 0 (the turn-only baseline): the tree
     /// engine then keeps [`Tree::flat_root`] to order its ties quickly.
     fn all_zero(&self) -> bool {
@@ -305,6 +315,19 @@ impl StepMemo {
             self.stamp.fill(0);
             self.generation = 1;
         }
+    }
+
+    /// Marks index `i` as wanted: `true` the first time since
+    /// [`Self::start`] (its value must then be [`StepMemo::set`] before it
+    /// is read).
+    fn claim(&mut self, i: usize) -> bool {
+        let new = self.stamp[i] != self.generation;
+        self.stamp[i] = self.generation;
+        new
+    }
+
+    fn set(&mut self, i: usize, v: f64) {
+        self.vals[i] = v;
     }
 
     /// The value at `i`, computed by `f` the first time since [`Self::start`].
@@ -621,6 +644,12 @@ pub(crate) struct StepBufs {
     costs: StepMemo,
     /// Per-step memo of edge costs, by CSR edge index.
     edge_memo: StepMemo,
+    /// Locations whose costs [`StepCosts::resolve`] computes together, and
+    /// their costs.
+    want: Vec<u32>,
+    got: Vec<f64>,
+    /// The candidates whose scores wait on them: (node, penalty).
+    waiting: Vec<(u32, f64)>,
 }
 
 /// Where one extension step takes its costs from (each gives the same
@@ -710,6 +739,54 @@ impl<'c> StepCosts<'c> {
                 .costs
                 .get_or(s as usize, || self.cost.cost(self.m, self.q, s)),
         }
+    }
+
+    /// [`StepCosts::get`], except that a location cost not yet known is
+    /// left for [`StepCosts::resolve`] (`None`): the model then computes
+    /// them together ([`CostModel::costs`]), faster than one by one.
+    #[inline]
+    pub(crate) fn get_later(&self, bufs: &mut StepBufs, v: u32, o: usize, s: u32) -> Option<f64> {
+        if self.src != StepSource::Memo {
+            return Some(self.get(bufs, v, o, s));
+        }
+        let i = s as usize;
+        let memo = &mut bufs.costs;
+        if memo.claim(i) {
+            // Costs are finite: NaN marks one that is wanted.
+            memo.set(i, f64::NAN);
+            bufs.want.push(s);
+            return None;
+        }
+        let d = memo.vals[i];
+        (!d.is_nan()).then_some(d)
+    }
+
+    /// Computes the costs [`StepCosts::get_later`] left, and the scores of
+    /// the candidates waiting on them ([`StepBufs::waiting`]): the parent's
+    /// plus `penalty + cost`.
+    pub(crate) fn resolve(&self, bufs: &mut StepBufs, tree: &mut Tree) {
+        let StepBufs {
+            costs,
+            want,
+            got,
+            waiting,
+            ..
+        } = bufs;
+        if want.is_empty() {
+            return;
+        }
+        got.resize(want.len(), 0.0);
+        self.cost.costs(self.m, self.q, want, got);
+        for (&s, &c) in want.iter().zip(got.iter()) {
+            costs.set(s as usize, c);
+        }
+        want.clear();
+        for &(id, penalty) in waiting.iter() {
+            let i = id as usize;
+            let d = costs.vals[tree.loc[i] as usize];
+            tree.score[i] = tree.score[tree.parent[i] as usize] + (penalty + d);
+        }
+        waiting.clear();
     }
 
     /// The whole row, if the step has one, and whether it is by CSR edge
@@ -874,18 +951,25 @@ pub fn search_route_prefixed(
                 let Some(penalty) = sg.step_penalty(tree, c, v, (o, s), m, cfg, qbit) else {
                     continue;
                 };
-                let d = step.get(steps, v, o, s);
                 // (IEEE addition is commutative, so this equals the reference's
                 // `inc += p`; with no penalty, 0 + d is d exactly for d ≥ 0.)
-                let inc = penalty + d;
                 let id = if track {
-                    tree.push_tracked(s, c, base + inc, o as u8)
+                    let d = step.get(steps, v, o, s);
+                    tree.push_tracked(s, c, base + (penalty + d), o as u8)
                 } else {
-                    tree.push(s, c, base + inc, o as u8)
+                    match step.get_later(steps, v, o, s) {
+                        Some(d) => tree.push(s, c, base + (penalty + d), o as u8),
+                        None => {
+                            let id = tree.push(s, c, f64::NAN, o as u8);
+                            steps.waiting.push((id, penalty));
+                            id
+                        }
+                    }
                 };
                 next.push(id);
             }
         }
+        step.resolve(steps, tree);
         std::mem::swap(cur, next);
     }
     ranks

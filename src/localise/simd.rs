@@ -318,6 +318,47 @@ pub fn euclid_exact_cols(x: &[f32], cols: &[f32], out: &mut [f64]) {
     euclid_exact(x, cols, out);
 }
 
+/// [`euclid_exact_row`] at the map rows `locs` only (`map` row-major, `dim
+/// = x.len()` values per row), into `out` (as long as `locs`). Eight rows
+/// at a time, each summing in [`super::golden::step_cost`]'s order (the same
+/// bits), so that eight chains of dependent additions overlap.
+pub fn euclid_exact_gather(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
+    euclid_gather(x, map, locs, out);
+}
+
+dispatch!(euclid_gather, euclid_gather_avx2, euclid_gather_body, (x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]));
+
+#[inline(always)]
+fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
+    const W: usize = 8;
+    let dim = x.len();
+    let row = |v: u32| &map[v as usize * dim..(v as usize + 1) * dim];
+    let mut ls = locs.chunks_exact(W);
+    let mut os = out.chunks_exact_mut(W);
+    for (l, o) in (&mut ls).zip(&mut os) {
+        let rows: [&[f32]; W] = std::array::from_fn(|j| row(l[j]));
+        let mut acc = [0.0f64; W];
+        for (d, &a) in x.iter().enumerate() {
+            let a = f64::from(a);
+            for j in 0..W {
+                let t = a - f64::from(rows[j][d]);
+                acc[j] += t * t;
+            }
+        }
+        for (o, a) in o.iter_mut().zip(acc) {
+            *o = a.sqrt();
+        }
+    }
+    for (o, &v) in os.into_remainder().iter_mut().zip(ls.remainder()) {
+        let mut acc = 0.0f64;
+        for (&a, &b) in x.iter().zip(row(v)) {
+            let t = f64::from(a) - f64::from(b);
+            acc += t * t;
+        }
+        *o = acc.sqrt();
+    }
+}
+
 /// Exact Hamming costs (differing values, as [`super::golden::step_cost`])
 /// of one query descriptor `x` against map columns ([`map_columns`]); `out`
 /// is as long as the map has rows. Counts are small integers, exact in any
@@ -409,8 +450,8 @@ fn lane_sums<X: Copy + Into<f64>, C: Copy + Into<f64>, const ROOT: bool>(
 #[cfg(test)]
 mod exact_tests {
     use super::{
-        EuclidRows, euclid_exact_cols, euclid_exact_row, hamming_exact_cols, map_columns,
-        sq_dist_cols,
+        EuclidRows, euclid_exact_cols, euclid_exact_gather, euclid_exact_row, hamming_exact_cols,
+        map_columns, sq_dist_cols,
     };
     use crate::localise::golden::{Descriptors, Metric, step_cost};
     use crate::localise::search::RowBounds;
@@ -483,6 +524,28 @@ mod exact_tests {
                 let want = step_cost(Metric::Euclidean, &x, &map[r * dim..(r + 1) * dim]);
                 prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", r);
                 prop_assert_eq!(a.to_bits(), want.to_bits(), "row {}", r);
+            }
+        }
+
+        /// Costs at a list of rows (repeats included; full groups of eight
+        /// and the rest) are bit for bit the single costs.
+        #[test]
+        fn gathered_costs_are_the_single_costs(
+            dim in 1usize..24,
+            rows in 1usize..40,
+            picks in proptest::collection::vec(any::<u32>(), 0..60),
+            seed in any::<u64>(),
+        ) {
+            let mut next = values(seed);
+            let map: Vec<f32> = (0..rows * dim).map(|_| next()).collect();
+            let x: Vec<f32> = (0..dim).map(|_| next()).collect();
+            let locs: Vec<u32> = picks.iter().map(|&k| k % rows as u32).collect();
+            let mut out = vec![f64::NAN; locs.len()];
+            euclid_exact_gather(&x, &map, &locs, &mut out);
+            for (&o, &v) in out.iter().zip(&locs) {
+                let v = v as usize;
+                let want = step_cost(Metric::Euclidean, &x, &map[v * dim..(v + 1) * dim]);
+                prop_assert_eq!(o.to_bits(), want.to_bits(), "row {}", v);
             }
         }
 

@@ -85,6 +85,8 @@ struct Level {
 pub(crate) struct ForestWs {
     /// Each level's scores, for the levels the route covers.
     score: Vec<Vec<f64>>,
+    /// One level's step costs, where it takes no whole row.
+    costs: Vec<f64>,
     /// Whether culling has dropped anything; then `dead` flags the current
     /// level's dropped nodes (and their descendants).
     any_dead: bool,
@@ -289,6 +291,16 @@ impl StraightForest {
                     Some((r, true)) => {
                         for ((o, &p), &e) in out.iter_mut().zip(&lv.parent).zip(&lv.edge) {
                             *o = prev[p as usize] + (0.0 + r[e as usize]);
+                        }
+                    }
+                    None if !cost.edge_costs() => {
+                        // Location costs, all of the level's together
+                        // ([`CostModel::costs`]; its locations are nearly
+                        // all distinct).
+                        fw.costs.resize(lv.loc.len(), 0.0);
+                        cost.costs(i, query.route[i], &lv.loc, &mut fw.costs);
+                        for ((o, &p), &d) in out.iter_mut().zip(&lv.parent).zip(&fw.costs) {
+                            *o = prev[p as usize] + (0.0 + d);
                         }
                     }
                     None => {
