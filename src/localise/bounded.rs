@@ -1272,10 +1272,12 @@ struct Witnesses {
     pool: Vec<Vec<(f64, u32)>>,
     /// Scratch: the candidate roots (bound, position).
     roots: Vec<(f32, u32)>,
-    /// The route's score bounds of the plan's fixed lineages, `lineages ×
-    /// len` (computed at the first step that needs them).
+    /// The route's score bounds of the plan's fixed lineages at the steps
+    /// so far asked for, one per lineage (extended step by step as asked:
+    /// each step reads one row).
     fixed: Vec<f64>,
-    fixed_ready: bool,
+    /// How many steps `fixed` covers.
+    fixed_upto: usize,
 }
 
 /// What the witnesses read: the route's bounds, reach rows and turn bits.
@@ -1315,44 +1317,49 @@ impl Witnesses {
     fn reset(&mut self) {
         self.started = false;
         self.paths.clear();
-        self.fixed_ready = false;
+        self.fixed_upto = 0;
     }
 
     /// How many of the plan's fixed lineages score above `score` at step
-    /// `i` (strictly, by their bounds). Their bounds for the whole route
-    /// are summed at the first call.
+    /// `i` (strictly, by their bounds). Their bounds are summed up to the
+    /// step asked for, one row per step: the search often asks only at a
+    /// few early steps, and summing all of a route's steps at once read
+    /// 64 × 40 scattered bounds (on Union Square's ES S1, 8 µs of a route's
+    /// pruned search of about 50 µs).
     fn fixed_worse_than(&mut self, cx: &WitnessCtx<'_, '_>, i: usize, score: f64) -> usize {
         let fixed = &cx.plan.fixed;
         let len = cx.len;
         if fixed.len < len {
             return 0;
         }
-        if !self.fixed_ready {
-            self.fixed_ready = true;
+        let sg = cx.plan.sg;
+        let lay = &sg.layout;
+        let lineages = fixed.paths.len() / fixed.len;
+        // (The search asks at rising steps; an earlier one starts over.)
+        if i + 1 < self.fixed_upto {
+            self.fixed_upto = 0;
+        }
+        if self.fixed_upto == 0 {
             self.fixed.clear();
-            let sg = cx.plan.sg;
-            let lay = &sg.layout;
-            for (path, edges) in fixed
-                .paths
-                .chunks(fixed.len)
-                .zip(fixed.edges.chunks(fixed.len))
-            {
-                let mut acc = 0.0f64;
-                for t in 0..len {
-                    let pen = if t == 0 {
-                        0.0
-                    } else {
-                        let qbit = cx.turns.get(t - 1).copied();
-                        let angle = sg.rules[edges[t] as usize].turn_deg;
-                        turn_rule(&cx.plan.cfg, angle, qbit).unwrap_or(f64::NEG_INFINITY)
-                    };
-                    let p = lay.pos[path[t] as usize] as usize;
-                    acc += pen + f64::from(cx.rows.get(t).at(p));
-                    self.fixed.push(acc);
-                }
+            self.fixed.resize(lineages, 0.0);
+        }
+        for t in self.fixed_upto..=i {
+            let row = cx.rows.get(t);
+            let qbit = t.checked_sub(1).and_then(|k| cx.turns.get(k).copied());
+            for (k, acc) in self.fixed.iter_mut().enumerate() {
+                let at = k * fixed.len + t;
+                let pen = if t == 0 {
+                    0.0
+                } else {
+                    let angle = sg.rules[fixed.edges[at] as usize].turn_deg;
+                    turn_rule(&cx.plan.cfg, angle, qbit).unwrap_or(f64::NEG_INFINITY)
+                };
+                let p = lay.pos[fixed.paths[at] as usize] as usize;
+                *acc += pen + f64::from(row.at(p));
             }
         }
-        self.fixed.chunks(len).filter(|row| row[i] > score).count()
+        self.fixed_upto = self.fixed_upto.max(i + 1);
+        self.fixed.iter().filter(|&&acc| acc > score).count()
     }
 
     /// Starts the lineages at step `i` if not yet started.
