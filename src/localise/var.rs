@@ -489,19 +489,33 @@ dispatch!(var_edge_row, var_edge_row_avx2, var_edge_row_body, (change: &[f64], m
 #[inline(always)]
 fn var_edge_row_body(change: &[f64], map_side: &[f64], out: &mut [f64]) {
     let d = change.len();
-    for (blk, o) in map_side
-        .chunks_exact(d * EDGE_BLOCK)
-        .zip(out.chunks_mut(EDGE_BLOCK))
-    {
-        let mut acc = [0.0f64; EDGE_BLOCK];
-        for (col, &c) in blk.chunks_exact(EDGE_BLOCK).zip(change) {
-            for j in 0..EDGE_BLOCK {
-                let e = c - col[j];
-                acc[j] += e * e;
-            }
-        }
-        o.copy_from_slice(&acc[..o.len()]);
+    let mut blocks = map_side.chunks_exact(d * EDGE_BLOCK);
+    // Whole blocks apart from the last part: a copy of a fixed size is a
+    // few stores, one of a size known only at run time a `memcpy` call
+    // (measured: a twentieth of `--method ar --turns 30`).
+    let mut whole = out.chunks_exact_mut(EDGE_BLOCK);
+    // (`whole` first: a zip takes from its first side before it sees that
+    // the second has ended.)
+    for (o, blk) in (&mut whole).zip(&mut blocks) {
+        o.copy_from_slice(&block_sums(change, blk));
     }
+    let rest = whole.into_remainder();
+    if let Some(blk) = blocks.next().filter(|_| !rest.is_empty()) {
+        rest.copy_from_slice(&block_sums(change, blk)[..rest.len()]);
+    }
+}
+
+/// One block's sums of [`var_edge_row`].
+#[inline(always)]
+fn block_sums(change: &[f64], blk: &[f64]) -> [f64; EDGE_BLOCK] {
+    let mut acc = [0.0f64; EDGE_BLOCK];
+    for (col, &c) in blk.chunks_exact(EDGE_BLOCK).zip(change) {
+        for j in 0..EDGE_BLOCK {
+            let e = c - col[j];
+            acc[j] += e * e;
+        }
+    }
+    acc
 }
 
 #[cfg(test)]
