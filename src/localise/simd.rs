@@ -337,7 +337,8 @@ fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
     let mut os = out.chunks_exact_mut(W);
     for (l, o) in (&mut ls).zip(&mut os) {
         let rows: [&[f32]; W] = std::array::from_fn(|j| row(l[j]));
-        let mut acc = [0.0f64; W];
+        // (`-0.0`, the start of `Sum`, so that even an empty sum is the same.)
+        let mut acc = [-0.0f64; W];
         for (d, &a) in x.iter().enumerate() {
             let a = f64::from(a);
             for j in 0..W {
@@ -350,7 +351,7 @@ fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
         }
     }
     for (o, &v) in os.into_remainder().iter_mut().zip(ls.remainder()) {
-        let mut acc = 0.0f64;
+        let mut acc = -0.0f64;
         for (&a, &b) in x.iter().zip(row(v)) {
             let t = f64::from(a) - f64::from(b);
             acc += t * t;
@@ -531,7 +532,7 @@ mod exact_tests {
         /// and the rest) are bit for bit the single costs.
         #[test]
         fn gathered_costs_are_the_single_costs(
-            dim in 1usize..24,
+            dim in 0usize..24,
             rows in 1usize..40,
             picks in proptest::collection::vec(any::<u32>(), 0..60),
             seed in any::<u64>(),
