@@ -8,7 +8,7 @@
 //! vectorise. Each kernel has a portable body and, on x86-64, an AVX2 copy
 //! chosen at run time.
 
-use super::golden::Descriptors;
+use super::golden::{Descriptors, Metric, step_cost};
 use super::search::RowBounds;
 
 /// Whether the AVX2+FMA copies can run on this CPU.
@@ -351,12 +351,7 @@ fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
         }
     }
     for (o, &v) in os.into_remainder().iter_mut().zip(ls.remainder()) {
-        let mut acc = -0.0f64;
-        for (&a, &b) in x.iter().zip(row(v)) {
-            let t = f64::from(a) - f64::from(b);
-            acc += t * t;
-        }
-        *o = acc.sqrt();
+        *o = step_cost(Metric::Euclidean, x, row(v));
     }
 }
 
