@@ -482,12 +482,14 @@ fn ar_calibration_recovers_the_var_model() {
 }
 
 proptest! {
-    /// A fused cost's whole rows (the tree engine's dense steps) are its
-    /// single costs, bit for bit, for Euclidean and Hamming parts alike.
+    /// A fused cost's whole rows (the tree engine's dense steps) and its
+    /// costs at listed locations are its single costs, bit for bit, for
+    /// Euclidean and Hamming parts alike, and for Euclidean parts alone
+    /// (one kernel for all parts) across the kernels' block ends.
     #[test]
     fn fused_rows_are_the_single_costs(
-        n in 1usize..40,
-        vals in prop::collection::vec(-3i32..4, 40 * 24),
+        n in 1usize..80,
+        vals in prop::collection::vec(-3i32..4, 80 * 8),
         frac in prop::collection::vec(0.0f32..1.0, 40 * 16),
     ) {
         let es = |side: usize| Descriptors {
@@ -501,14 +503,22 @@ proptest! {
         let pair = |image, map, metric| FeaturePair { name: "t".into(), image, map, metric };
         let a = pair(es(0), es(1), Metric::Euclidean);
         let b = pair(bsd(0), bsd(1), Metric::Hamming);
-        let fused = FusedCost::new(vec![&a, &b]);
-        let mut row = Vec::new();
-        for q in 0..n as u32 {
-            fused.cost_row(0, q, &mut row, n);
-            prop_assert_eq!(row.len(), n);
-            for (v, &c) in row.iter().enumerate() {
-                let want = fused.cost(0, q, v as u32);
-                prop_assert_eq!(c.to_bits(), want.to_bits(), "q {} v {}", q, v);
+        let c = pair(es(2), es(3), Metric::Euclidean);
+        let locs: Vec<u32> = (0..n as u32 * 2).map(|k| k * 7 % n as u32).collect();
+        for fused in [FusedCost::new(vec![&a, &b]), FusedCost::new(vec![&a, &c])] {
+            let (mut row, mut listed) = (Vec::new(), vec![f64::NAN; locs.len()]);
+            for q in 0..n as u32 {
+                fused.cost_row(0, q, &mut row, n);
+                prop_assert_eq!(row.len(), n);
+                for (v, &c) in row.iter().enumerate() {
+                    let want = fused.cost(0, q, v as u32);
+                    prop_assert_eq!(c.to_bits(), want.to_bits(), "q {} v {}", q, v);
+                }
+                fused.costs(0, q, &locs, &mut listed);
+                for (&v, &c) in locs.iter().zip(&listed) {
+                    let want = fused.cost(0, q, v);
+                    prop_assert_eq!(c.to_bits(), want.to_bits(), "q {} v {} listed", q, v);
+                }
             }
         }
     }

@@ -17,7 +17,7 @@ pub enum Method {
     /// The authors' search (accumulated distance, hard turn constraint).
     Authors,
     /// Beyond the paper: S1 and S2 map descriptors fused (each distance
-    /// divided by its mean), with the authors' search.
+    /// weighed by the inverse of its mean), with the authors' search.
     Fused,
     /// Beyond the paper: the likelihood of a vector-autoregressive Gaussian
     /// model of the image–map residuals (an HMM whose emission depends on

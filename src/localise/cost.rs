@@ -116,15 +116,19 @@ impl RowBounds for ExactPairRows<'_> {
     }
 }
 
-/// Several descriptor pairs, each divided by its own scale and summed:
-/// `Σ_k d_k(q, v) / σ_k`, where `σ_k` is the mean distance of pair `k`
-/// between a query and the map (so each term is unit-free and no weight is
-/// tuned). Used to fuse S1 and S2 map descriptors.
+/// Several descriptor pairs, each weighed by its own scale and summed:
+/// `Σ_k d_k(q, v) · w_k`, `w_k = 1 / σ_k`, where `σ_k` is the mean distance
+/// of pair `k` between a query and the map (so each term is unit-free and
+/// no weight is tuned). Used to fuse S1 and S2 map descriptors. (A product
+/// rather than a quotient: with a square root per term, divisions kept the
+/// CPU's divider busy for as long as the distances took to sum.)
 pub struct FusedCost<'a> {
     /// The descriptor pairs.
     pub parts: Vec<&'a FeaturePair>,
-    /// Per-pair divisors.
+    /// Per-pair scales `σ_k`.
     pub scales: Vec<f64>,
+    /// Per-pair weights `1 / σ_k`.
+    weights: Vec<f64>,
     /// Each pair's cost model, for whole rows ([`CostModel::cost_row`]).
     rows: Vec<DescriptorCost<'a>>,
     /// Per query location, the first whose descriptors are all the same
@@ -138,7 +142,7 @@ impl<'a> FusedCost<'a> {
     pub fn new(parts: Vec<&'a FeaturePair>) -> Self {
         let mut row = Vec::new();
         let rows: Vec<DescriptorCost<'a>> = parts.iter().map(|p| DescriptorCost::new(p)).collect();
-        let scales = parts
+        let scales: Vec<f64> = parts
             .iter()
             .zip(&rows)
             .map(|(p, rows)| {
@@ -162,9 +166,11 @@ impl<'a> FusedCost<'a> {
             (0..queries as u32)
                 .map(|q| rows.iter().map(|r| r.query_class(q)).collect::<Vec<u32>>()),
         );
+        let weights = scales.iter().map(|s| 1.0 / s).collect();
         FusedCost {
             parts,
             scales,
+            weights,
             rows,
             classes,
         }
@@ -172,6 +178,35 @@ impl<'a> FusedCost<'a> {
 }
 
 impl FusedCost<'_> {
+    /// Query location `q`'s parts for the fused kernels
+    /// ([`simd::fused_euclid_exact_cols`] and its gathering copy), each
+    /// part's map from `map(k)`; `None` unless every pair is Euclidean with
+    /// map columns (equal dimensions on both sides).
+    fn euclid_parts<'s>(
+        &'s self,
+        q: u32,
+        map: impl Fn(usize) -> &'s [f32],
+    ) -> Option<Vec<simd::FusedPart<'s>>> {
+        let fast = !self.parts.is_empty()
+            && self
+                .parts
+                .iter()
+                .zip(&self.rows)
+                .all(|(p, r)| p.metric == Metric::Euclidean && !r.columns.is_empty());
+        fast.then(|| {
+            self.parts
+                .iter()
+                .zip(&self.weights)
+                .enumerate()
+                .map(|(k, (p, &weight))| simd::FusedPart {
+                    x: p.image.row(q as usize),
+                    map: map(k),
+                    weight,
+                })
+                .collect()
+        })
+    }
+
     /// Fuses `len` costs of every pair, each pair's written by `part(k,
     /// buffer)`, into `out`: divided and summed in [`CostModel::cost`]'s
     /// order. The sum starts from the first term itself, which is what
@@ -184,15 +219,15 @@ impl FusedCost<'_> {
             return;
         }
         part(0, out);
-        let s0 = self.scales[0];
+        let w0 = self.weights[0];
         for o in out.iter_mut() {
-            *o /= s0;
+            *o *= w0;
         }
         let mut buf = Vec::new();
-        for (k, &s) in self.scales.iter().enumerate().skip(1) {
+        for (k, &w) in self.weights.iter().enumerate().skip(1) {
             part(k, &mut buf);
             for (o, &x) in out.iter_mut().zip(&buf) {
-                *o += x / s;
+                *o += x * w;
             }
         }
     }
@@ -202,8 +237,8 @@ impl CostModel for FusedCost<'_> {
     fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
         self.parts
             .iter()
-            .zip(&self.scales)
-            .map(|(p, s)| p.cost(q, v) / s)
+            .zip(&self.weights)
+            .map(|(p, w)| p.cost(q, v) * w)
             .sum()
     }
 
@@ -220,12 +255,22 @@ impl CostModel for FusedCost<'_> {
     /// engine scores whole rows at its dense steps, and one location at a
     /// time took about twice as long under the hard turn constraint.
     fn cost_row(&self, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
+        if let Some(parts) = self.euclid_parts(q, |k| &self.rows[k].columns) {
+            out.clear();
+            out.resize(n, 0.0);
+            simd::fused_euclid_exact_cols(&parts, out);
+            return;
+        }
         self.fuse(out, n, |k, part| self.rows[k].cost_row(step, q, part, n));
     }
 
     /// Each pair's costs together ([`FeaturePair::costs`]), fused as in
     /// [`Self::cost`].
     fn costs(&self, _step: usize, q: u32, locs: &[u32], out: &mut [f64]) {
+        if let Some(parts) = self.euclid_parts(q, |k| &self.parts[k].map.data) {
+            simd::fused_euclid_exact_gather(&parts, locs, out);
+            return;
+        }
         let mut sum = Vec::new();
         self.fuse(&mut sum, locs.len(), |k, part| {
             part.resize(locs.len(), 0.0);

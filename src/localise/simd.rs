@@ -328,30 +328,138 @@ pub fn euclid_exact_gather(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]
 
 dispatch!(euclid_gather, euclid_gather_avx2, euclid_gather_body, (x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]));
 
+/// Rows per block of the gathering kernels.
+const GATHER_ROWS: usize = 8;
+
 #[inline(always)]
 fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
-    const W: usize = 8;
     let dim = x.len();
     let row = |v: u32| &map[v as usize * dim..(v as usize + 1) * dim];
-    let mut ls = locs.chunks_exact(W);
-    let mut os = out.chunks_exact_mut(W);
+    let mut ls = locs.chunks_exact(GATHER_ROWS);
+    let mut os = out.chunks_exact_mut(GATHER_ROWS);
     for (l, o) in (&mut ls).zip(&mut os) {
-        let rows: [&[f32]; W] = std::array::from_fn(|j| row(l[j]));
-        // (`-0.0`, the start of `Sum`, so that even an empty sum is the same.)
-        let mut acc = [-0.0f64; W];
-        for (d, &a) in x.iter().enumerate() {
-            let a = f64::from(a);
-            for j in 0..W {
-                let t = a - f64::from(rows[j][d]);
-                acc[j] += t * t;
-            }
-        }
-        for (o, a) in o.iter_mut().zip(acc) {
+        for (o, a) in o.iter_mut().zip(gather_block(x, map, l)) {
             *o = a.sqrt();
         }
     }
     for (o, &v) in os.into_remainder().iter_mut().zip(ls.remainder()) {
         *o = step_cost(Metric::Euclidean, x, row(v));
+    }
+}
+
+/// The squared distances from `x` to the [`GATHER_ROWS`] map rows `locs`
+/// (`map` row-major), each summed in [`super::golden::step_cost`]'s order.
+#[inline(always)]
+fn gather_block(x: &[f32], map: &[f32], locs: &[u32]) -> [f64; GATHER_ROWS] {
+    let dim = x.len();
+    let rows: [&[f32]; GATHER_ROWS] =
+        std::array::from_fn(|j| &map[locs[j] as usize * dim..(locs[j] as usize + 1) * dim]);
+    // (`-0.0`, the start of `Sum`, so that even an empty sum is the same.)
+    let mut acc = [-0.0f64; GATHER_ROWS];
+    for (d, &a) in x.iter().enumerate() {
+        let a = f64::from(a);
+        for j in 0..GATHER_ROWS {
+            let t = a - f64::from(rows[j][d]);
+            acc[j] += t * t;
+        }
+    }
+    acc
+}
+
+/// One descriptor pair of a fused Euclidean cost
+/// ([`super::cost::FusedCost`]): the query's descriptor `x`, the map's
+/// descriptors `map` (columns ([`map_columns`]) for
+/// [`fused_euclid_exact_cols`], rows for [`fused_euclid_exact_gather`]) and
+/// the weight `weight`.
+#[derive(Clone, Copy)]
+pub struct FusedPart<'a> {
+    /// The query's descriptor.
+    pub x: &'a [f32],
+    /// The map's descriptors.
+    pub map: &'a [f32],
+    /// The pair's weight.
+    pub weight: f64,
+}
+
+/// `Σ_k d_k · w_k` over `parts` against every map row (`out` as long as the
+/// map has rows), `d_k` as [`euclid_exact_cols`]: bit for bit the first
+/// term, then each further one added in order, as the fused cost sums its
+/// single costs. One pass, so no part's row is stored and read again.
+pub fn fused_euclid_exact_cols(parts: &[FusedPart<'_>], out: &mut [f64]) {
+    fused_exact(parts, out);
+}
+
+dispatch!(fused_exact, fused_exact_avx2, fused_exact_body, (parts: &[FusedPart<'_>], out: &mut [f64]));
+
+#[inline(always)]
+fn fused_exact_body(parts: &[FusedPart<'_>], out: &mut [f64]) {
+    let Some((first, rest)) = parts.split_first() else {
+        out.fill(std::iter::empty::<f64>().sum());
+        return;
+    };
+    let rows = out.len();
+    let full = rows / EXACT_ROWS * EXACT_ROWS;
+    for (b, o) in out[..full].chunks_exact_mut(EXACT_ROWS).enumerate() {
+        let acc = col_block(first.x, first.map, rows, b);
+        for (o, a) in o.iter_mut().zip(acc) {
+            *o = a.sqrt() * first.weight;
+        }
+        for p in rest {
+            let acc = col_block(p.x, p.map, rows, b);
+            for (o, a) in o.iter_mut().zip(acc) {
+                *o += a.sqrt() * p.weight;
+            }
+        }
+    }
+    for (j, o) in out.iter_mut().enumerate().skip(full) {
+        *o = col_sum(first.x, first.map, rows, j).sqrt() * first.weight;
+        for p in rest {
+            *o += col_sum(p.x, p.map, rows, j).sqrt() * p.weight;
+        }
+    }
+}
+
+/// [`fused_euclid_exact_cols`] at the map rows `locs` only (each part's
+/// `map` row-major), into `out` (as long as `locs`).
+pub fn fused_euclid_exact_gather(parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]) {
+    fused_gather(parts, locs, out);
+}
+
+dispatch!(fused_gather, fused_gather_avx2, fused_gather_body, (parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]));
+
+#[inline(always)]
+fn fused_gather_body(parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]) {
+    let Some((first, rest)) = parts.split_first() else {
+        out.fill(std::iter::empty::<f64>().sum());
+        return;
+    };
+    let mut ls = locs.chunks_exact(GATHER_ROWS);
+    let mut os = out.chunks_exact_mut(GATHER_ROWS);
+    for (l, o) in (&mut ls).zip(&mut os) {
+        let acc = gather_block(first.x, first.map, l);
+        for (o, a) in o.iter_mut().zip(acc) {
+            *o = a.sqrt() * first.weight;
+        }
+        for p in rest {
+            let acc = gather_block(p.x, p.map, l);
+            for (o, a) in o.iter_mut().zip(acc) {
+                *o += a.sqrt() * p.weight;
+            }
+        }
+    }
+    let cost = |p: &FusedPart<'_>, v: u32| {
+        let dim = p.x.len();
+        step_cost(
+            Metric::Euclidean,
+            p.x,
+            &p.map[v as usize * dim..(v as usize + 1) * dim],
+        )
+    };
+    for (o, &v) in os.into_remainder().iter_mut().zip(ls.remainder()) {
+        *o = cost(first, v) * first.weight;
+        for p in rest {
+            *o += cost(p, v) * p.weight;
+        }
     }
 }
 
@@ -410,7 +518,6 @@ fn lane_sums<X: Copy + Into<f64>, C: Copy + Into<f64>, const ROOT: bool>(
     cols: &[C],
     out: &mut [f64],
 ) {
-    const LANES: usize = 32;
     let (rows, dim) = (out.len(), x.len());
     let finish = |a: f64| if ROOT { a.sqrt() } else { a };
     if dim == 0 {
@@ -418,29 +525,57 @@ fn lane_sums<X: Copy + Into<f64>, C: Copy + Into<f64>, const ROOT: bool>(
         out.fill(if ROOT { 0.0 } else { -0.0 });
         return;
     }
-    let cols = &cols[..dim * rows];
-    let full = rows / LANES * LANES;
-    for (b, o) in out[..full].chunks_exact_mut(LANES).enumerate() {
-        let mut acc = [-0.0f64; LANES];
-        for (col, &xd) in cols.chunks_exact(rows).zip(x) {
-            let xd: f64 = xd.into();
-            for (a, &y) in acc.iter_mut().zip(&col[b * LANES..(b + 1) * LANES]) {
-                let u = xd - y.into();
-                *a += u * u;
-            }
-        }
-        for (o, a) in o.iter_mut().zip(acc) {
+    let full = rows / EXACT_ROWS * EXACT_ROWS;
+    for (b, o) in out[..full].chunks_exact_mut(EXACT_ROWS).enumerate() {
+        for (o, a) in o.iter_mut().zip(col_block(x, cols, rows, b)) {
             *o = finish(a);
         }
     }
     for (j, o) in out.iter_mut().enumerate().skip(full) {
-        let mut a = -0.0f64;
-        for (col, &xd) in cols.chunks_exact(rows).zip(x) {
-            let u = xd.into() - col[j].into();
-            a += u * u;
-        }
-        *o = finish(a);
+        *o = finish(col_sum(x, cols, rows, j));
     }
+}
+
+/// Rows per block of the column kernels: 32 sums in flight.
+const EXACT_ROWS: usize = 32;
+
+/// `Σ_d (x_d − cols[d][r])²` for the [`EXACT_ROWS`] rows `r` of block `b`
+/// (`cols`: `x.len() × rows`), each from `−0.0` in dimension order.
+#[inline(always)]
+fn col_block<X: Copy + Into<f64>, C: Copy + Into<f64>>(
+    x: &[X],
+    cols: &[C],
+    rows: usize,
+    b: usize,
+) -> [f64; EXACT_ROWS] {
+    let mut acc = [-0.0f64; EXACT_ROWS];
+    for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
+        let xd: f64 = xd.into();
+        for (a, &y) in acc
+            .iter_mut()
+            .zip(&col[b * EXACT_ROWS..(b + 1) * EXACT_ROWS])
+        {
+            let u = xd - y.into();
+            *a += u * u;
+        }
+    }
+    acc
+}
+
+/// [`col_block`] of the single row `j`.
+#[inline(always)]
+fn col_sum<X: Copy + Into<f64>, C: Copy + Into<f64>>(
+    x: &[X],
+    cols: &[C],
+    rows: usize,
+    j: usize,
+) -> f64 {
+    let mut a = -0.0f64;
+    for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
+        let u = xd.into() - col[j].into();
+        a += u * u;
+    }
+    a
 }
 
 #[cfg(test)]
