@@ -459,23 +459,21 @@ impl StraightForest {
             return;
         }
         // Candidates above the k-th best score so far are out; most are, so
-        // blocks of them are passed over with one vectorised test.
+        // runs of them are passed over by a vectorised scan.
         let mut thr = f64::INFINITY;
-        const BLOCK: usize = 8;
-        for (b, block) in sc.chunks(BLOCK).enumerate() {
-            if block.iter().all(|&x| x > thr) {
-                continue;
+        let mut j = 0;
+        loop {
+            j += first_not_above(&sc[j..], thr);
+            if j >= sc.len() {
+                break;
             }
-            for (k2, &x) in block.iter().enumerate() {
-                let j = (b * BLOCK + k2) as u32;
-                if x > thr || (*any_dead && dead[j as usize]) {
-                    continue;
-                }
-                offer_top(top, k, j, |a, b| self.cmp(score, i, a, b, flat));
+            if !(*any_dead && dead[j]) {
+                offer_top(top, k, j as u32, |a, b| self.cmp(score, i, a, b, flat));
                 if top.len() == k {
                     thr = sc[top[k - 1] as usize];
                 }
             }
+            j += 1;
         }
     }
 
@@ -541,6 +539,23 @@ impl StraightForest {
     }
 }
 
+/// The index of the first of `scores` not above `thr` (`scores.len()` if
+/// none is). Blocks are tested without a branch per score: most scores
+/// are above the top-k's threshold, and a scan that stops at each one
+/// mispredicts or waits on every compare.
+fn first_not_above(scores: &[f64], thr: f64) -> usize {
+    const BLOCK: usize = 16;
+    let not_above = |x: &f64| !(*x > thr);
+    let mut blocks = scores.chunks_exact(BLOCK);
+    for (b, block) in (&mut blocks).enumerate() {
+        if block.iter().fold(false, |any, x| any | not_above(x)) {
+            return b * BLOCK + block.iter().position(not_above).unwrap_or(0);
+        }
+    }
+    let rest = blocks.remainder();
+    scores.len() - rest.len() + rest.iter().position(not_above).unwrap_or(rest.len())
+}
+
 /// What [`StraightForest::search_prefix`] writes into.
 pub(crate) struct PrefixBufs<'w> {
     pub(crate) fw: &'w mut ForestWs,
@@ -572,5 +587,24 @@ fn on_path(levels: &[Level], i: usize, j: u32, loc: u32) -> bool {
         }
         j = levels[l].parent[j] as usize;
         l -= 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_not_above;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The blocked scan finds what a plain scan finds, across block
+        /// ends, with ties at the threshold and NaN (never above it).
+        #[test]
+        fn blocked_scan_is_the_plain_scan(
+            scores in prop::collection::vec(prop_oneof![0.0f64..4.0, Just(2.0), Just(f64::NAN)], 0..70),
+            thr in prop_oneof![0.0f64..4.0, Just(2.0), Just(f64::INFINITY)],
+        ) {
+            let want = scores.iter().position(|&x| !(x > thr)).unwrap_or(scores.len());
+            prop_assert_eq!(first_not_above(&scores, thr), want);
+        }
     }
 }
