@@ -78,6 +78,11 @@ struct Level {
     ord: Vec<u8>,
     /// The CSR edge of the last step (unused at level 0).
     edge: Vec<u32>,
+    /// The turning steps (turn bit 1) out of this level's nodes that the
+    /// step rule allows, as (node, successor number) in generation order:
+    /// where a query first turns, its candidates are these steps, the same
+    /// for every route. `None` where they were not listed.
+    turning: Option<Vec<(u32, u8)>>,
 }
 
 /// A route's buffers for the forest (kept in the search workspace).
@@ -113,21 +118,29 @@ impl StraightForest {
             loc: (0..n as u32).collect(),
             ord: vec![0; n],
             edge: vec![NONE; n],
+            turning: None,
         }];
         let mut total = n;
         for i in 1..sg.max_len() {
             let prev = &levels[i - 1];
             let mut next = Level::default();
+            let mut turning = Vec::new();
             for (j, &v) in prev.loc.iter().enumerate() {
                 let e0 = sg.edge_start[v as usize] as usize;
                 for (o, &s) in graph.successors(v).iter().enumerate() {
-                    // A straight step (bit 0) out of a node of level i − 1,
-                    // which has i locations.
+                    // A straight or a turning step (bit 0 or 1) out of a
+                    // node of level i − 1, which has i locations.
                     let revisits = || on_path(&levels, i - 1, j as u32, s);
                     if sg
                         .step_rule(e0 + o, i, cfg, Some(false), revisits)
                         .is_none()
                     {
+                        // (Under the hard constraint an allowed step costs
+                        // no penalty.)
+                        let revisits = || on_path(&levels, i - 1, j as u32, s);
+                        if sg.step_rule(e0 + o, i, cfg, Some(true), revisits) == Some(0.0) {
+                            turning.push((j as u32, o as u8));
+                        }
                         continue;
                     }
                     next.parent.push(j as u32);
@@ -136,6 +149,7 @@ impl StraightForest {
                     next.edge.push((e0 + o) as u32);
                 }
             }
+            levels[i - 1].turning = Some(turning);
             total += next.loc.len();
             if next.loc.is_empty() || total > FOREST_NODES {
                 break;
@@ -351,6 +365,26 @@ impl StraightForest {
         cur.clear();
         fw.last.clear();
         fw.last.resize(big_m, (NONE, NONE));
+        if let (Some(true), Some(turning)) = (qbit, &lv.turning) {
+            // The query turns: its candidates are the level's listed
+            // turning steps (the hard constraint charges them nothing).
+            let mut parent = (NONE, NONE);
+            for &(j, o) in turning {
+                if fw.any_dead && fw.dead[j as usize] {
+                    continue;
+                }
+                if parent.0 != j {
+                    let id = self.materialise(i, j, &fw.score, &mut fw.last, tree);
+                    parent = (j, id);
+                }
+                let v = lv.loc[j as usize];
+                let s = sg.graph().successors(v)[o as usize];
+                let d = step.get(steps, v, o as usize, s);
+                let base = fw.score[i][j as usize];
+                cur.push(push(tree, s, parent.1, base + (0.0 + d), o));
+            }
+            return big_m + 1;
+        }
         for (j, &v) in lv.loc.iter().enumerate() {
             if fw.any_dead && fw.dead[j] {
                 continue;
