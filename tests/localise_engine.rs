@@ -184,7 +184,12 @@ fn with_forest(
         };
         let forest = if share {
             let (r, t) = (q.route.to_vec(), q.turns.to_vec());
-            forest.share_rows(cost, &[r.clone(), r.clone(), r], &[t.clone(), t.clone(), t])
+            forest.share_rows(
+                cost,
+                rows,
+                &[r.clone(), r.clone(), r],
+                &[t.clone(), t.clone(), t],
+            )
         } else {
             forest
         };
@@ -340,6 +345,41 @@ impl yah::localise::search::CostModel for EdgeTieCost {
     }
 }
 
+/// [`EdgeTieCost`] at one step for all: its edge rows are step-free, as the
+/// AR model's are, so the straight prefix shares them between routes.
+struct StepFreeEdgeCost;
+
+impl yah::localise::search::CostModel for StepFreeEdgeCost {
+    fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
+        EdgeTieCost.cost(0, q, v)
+    }
+    fn edge_costs(&self) -> bool {
+        true
+    }
+    fn edge_cost(&self, _step: usize, q_prev: u32, q: u32, u: u32, v: u32) -> f64 {
+        EdgeTieCost.edge_cost(1, q_prev, q, u, v)
+    }
+    fn edge_rows<'s>(&'s self, from: &[u32], to: &[u32]) -> Box<dyn EdgeRows + 's> {
+        Box::new(StepFreeRows(
+            from.iter().copied().zip(to.iter().copied()).collect(),
+        ))
+    }
+}
+
+/// [`StepFreeEdgeCost`]'s rows of the edges (from, to).
+struct StepFreeRows(Vec<(u32, u32)>);
+
+impl EdgeRows for StepFreeRows {
+    fn row(&self, step: usize, q_prev: u32, q: u32, out: &mut [f64]) {
+        for (o, &(u, v)) in out.iter_mut().zip(&self.0) {
+            *o = StepFreeEdgeCost.edge_cost(step, q_prev, q, u, v);
+        }
+    }
+    fn step_free(&self) -> bool {
+        true
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
 
@@ -369,6 +409,13 @@ proptest! {
                 prop_assert_eq!(&got, &want, "forest ranks");
                 prop_assert_eq!(&tops, &want_tops, "forest top candidates");
             }
+        }
+        // Step-free edge rows, which the straight prefix shares.
+        let (want_free, want_free_tops) = brute_search_route(&graph, &StepFreeEdgeCost, &c.cfg, q);
+        let rows = StepFreeEdgeCost.edge_rows(&from, &to);
+        for (got, tops) in with_forest(&sg, &StepFreeEdgeCost, Some(rows.as_ref()), &c.cfg, q) {
+            prop_assert_eq!(&got, &want_free, "forest ranks, shared edge rows");
+            prop_assert_eq!(&tops, &want_free_tops, "forest top candidates, shared edge rows");
         }
         let all = SearchConfig { keep_pct: 100.0, ..c.cfg };
         let (want, want_tops) = brute_search_route(&graph, &EdgeTieCost, &all, q);

@@ -184,7 +184,7 @@ fn engines<'a>(
         .then(|| StraightForest::new(sg, cfg))
         .flatten()
         .map(|f| match turns {
-            Some(t) => f.share_rows(cost, &routes.routes, &t.bits),
+            Some(t) => f.share_rows(cost, edge_rows.as_deref(), &routes.routes, &t.bits),
             None => f,
         });
     (plan, edge_rows, forest)

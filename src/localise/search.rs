@@ -724,6 +724,32 @@ impl<'c> StepCosts<'c> {
         }
     }
 
+    /// Step `m` with its whole row given (`row`, by edge if `edge`, else by
+    /// location), copied into `bufs`: a row that several routes share.
+    pub(crate) fn from_row(
+        sg: &'c SearchGraph<'c>,
+        cost: &'c dyn CostModel,
+        query: Query<'_>,
+        m: usize,
+        (row, edge): (&[f64], bool),
+        bufs: &mut StepBufs,
+    ) -> StepCosts<'c> {
+        bufs.row.clear();
+        bufs.row.extend_from_slice(row);
+        StepCosts {
+            src: if edge {
+                StepSource::EdgeRow
+            } else {
+                StepSource::Row
+            },
+            sg,
+            cost,
+            m,
+            q_prev: query.route[m - 1],
+            q: query.route[m],
+        }
+    }
+
     /// The cost of the step `v → s`, `s` the `o`-th successor of `v`.
     #[inline]
     pub(crate) fn get(&self, bufs: &mut StepBufs, v: u32, o: usize, s: u32) -> f64 {

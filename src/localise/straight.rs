@@ -17,6 +17,7 @@
 //! The ranks and top candidates are exactly the tree engine's.
 
 use std::cmp::Ordering;
+use std::collections::HashMap;
 
 use super::search::{
     CostModel, EdgeRows, NONE, Query, Rank, SearchConfig, SearchGraph, StepBufs, StepCosts, Tree,
@@ -32,6 +33,8 @@ const FOREST_NODES: usize = 4 << 20;
 /// module documentation).
 pub struct StraightForest {
     levels: Vec<Level>,
+    /// The graph's edges (the width of an edge row).
+    edges: usize,
     /// Exact cost rows of the query locations that several routes'
     /// prefixes share ([`StraightForest::share_rows`]).
     shared: Option<SharedRows>,
@@ -39,13 +42,19 @@ pub struct StraightForest {
 
 /// Whole exact cost rows, computed once for an evaluation.
 struct SharedRows {
-    /// Per location, its row's index, or [`NONE`].
+    /// Per location, its row's index, or [`NONE`] (a location-cost model).
     slot: Vec<u32>,
-    /// `rows × n` costs.
+    /// Per pair of consecutive query locations, its edge row's index (an
+    /// edge-cost model's steps after the first).
+    pair_slot: HashMap<(u32, u32), u32>,
+    /// Values per row: locations, or edges for pair rows.
+    width: usize,
+    /// `rows × width` costs.
     rows: Vec<f64>,
 }
 
-/// The most bytes of [`SharedRows`] (818 rows, 33 MB, on Union Square).
+/// The most bytes of [`SharedRows`] (888 location rows, 36 MB, on Union
+/// Square; 805 edge rows, 35 MB, for AR).
 const SHARED_ROW_BYTES: usize = 64 << 20;
 
 /// The shared rows' buffer of the last evaluation that dropped its forest,
@@ -158,34 +167,47 @@ impl StraightForest {
         }
         Some(StraightForest {
             levels,
+            edges: graph.edge_count(),
             shared: None,
         })
     }
 
     /// Computes once the exact rows of the query locations that
     /// [`SHARED_ROW_USES`] or more of `routes`' prefixes (with their turn
-    /// bits `turns`) score, for a step-free cost model
+    /// bits `turns`) score, the step into the tree engine included
+    /// ([`Self::scored`]), for a step-free cost model
     /// ([`CostModel::step_free`]); the most used first, up to
-    /// [`SHARED_ROW_BYTES`]. On Union Square the 500 prefixes score 5 925
-    /// rows of 2 755 locations, and the 818 shared rows serve 3 334 of
+    /// [`SHARED_ROW_BYTES`]. On Union Square at 30° the 500 prefixes score
+    /// 6 406 rows of 2 893 locations, and 888 shared rows serve 3 709 of
     /// them. The values are those of each route's own rows.
+    ///
+    /// An edge-cost model ([`CostModel::edge_costs`]) shares instead the
+    /// edge rows (`edge_rows`, if they are step-free) of the pairs of
+    /// consecutive query locations that as many prefixes score: for AR on
+    /// Union Square, 805 rows serve 3 268 of 5 906 steps.
     pub fn share_rows(
         mut self,
         cost: &dyn CostModel,
+        edge_rows: Option<&dyn EdgeRows>,
         routes: &[Vec<u32>],
         turns: &[Vec<bool>],
     ) -> Self {
         use rayon::prelude::*;
         let n = self.levels[0].loc.len();
-        if !cost.step_free() || cost.edge_costs() || cost.all_zero() {
+        if cost.edge_costs() {
+            return match edge_rows.filter(|r| r.step_free()) {
+                Some(rows) => self.share_edge_rows(rows, routes, turns),
+                None => self,
+            };
+        }
+        if !cost.step_free() || cost.all_zero() {
             return self;
         }
         // Counted by class: the locations of one share a row.
         let class = |q: u32| cost.query_class(q) as usize;
         let mut uses = vec![0u32; n];
         for (route, bits) in routes.iter().zip(turns) {
-            let m = self.prefix_len(Query { route, turns: bits });
-            for &q in &route[..m.min(route.len())] {
+            for &q in self.scored(route, bits) {
                 uses[class(q)] += 1;
             }
         }
@@ -211,16 +233,80 @@ impl StraightForest {
         for q in 0..n as u32 {
             slot[q as usize] = slot[class(q)];
         }
-        self.shared = Some(SharedRows { slot, rows });
+        self.shared = Some(SharedRows {
+            slot,
+            pair_slot: HashMap::new(),
+            width: n,
+            rows,
+        });
         self
     }
 
-    /// The shared exact row of query location `q`, if there is one.
-    fn shared_row(&self, q: u32) -> Option<&[f64]> {
+    /// [`Self::share_rows`] for an edge-cost model: the edge rows of the
+    /// pairs `(route[i − 1], route[i])` of prefix steps `i ≥ 1`.
+    fn share_edge_rows(
+        mut self,
+        edge_rows: &dyn EdgeRows,
+        routes: &[Vec<u32>],
+        turns: &[Vec<bool>],
+    ) -> Self {
+        use rayon::prelude::*;
+        let width = self.edges;
+        let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
+        for (route, bits) in routes.iter().zip(turns) {
+            for w in self.scored(route, bits).windows(2) {
+                *uses.entry((w[0], w[1])).or_default() += 1;
+            }
+        }
+        let mut pairs: Vec<((u32, u32), u32)> = uses
+            .into_iter()
+            .filter(|&(_, u)| u >= SHARED_ROW_USES)
+            .collect();
+        // (The most used first; ties by pair, so the choice is the same
+        // from run to run.)
+        pairs.sort_unstable_by_key(|&(pair, u)| (std::cmp::Reverse(u), pair));
+        pairs.truncate(SHARED_ROW_BYTES / (8 * width.max(1)));
+        if pairs.is_empty() {
+            return self;
+        }
+        let mut rows = SPARE_ROWS.take(pairs.len() * width);
+        rows.par_chunks_mut(width)
+            .zip(&pairs)
+            .for_each(|(out, &((q_prev, q), _))| edge_rows.row(1, q_prev, q, out));
+        let pair_slot = pairs
+            .iter()
+            .enumerate()
+            .map(|(k, &(pair, _))| (pair, k as u32))
+            .collect();
+        self.shared = Some(SharedRows {
+            slot: Vec::new(),
+            pair_slot,
+            width,
+            rows,
+        });
+        self
+    }
+
+    /// The query locations of `route` (turn bits `bits`) whose rows its
+    /// prefix scores: those of the prefix and of the step into the tree
+    /// engine.
+    fn scored<'r>(&self, route: &'r [u32], bits: &[bool]) -> &'r [u32] {
+        let m = self.prefix_len(Query { route, turns: bits });
+        &route[..(m + 1).min(route.len())]
+    }
+
+    /// The shared exact row of step `i` of `query`, if there is one, and
+    /// whether it is indexed by edge (else by location).
+    fn shared_row(&self, query: Query<'_>, i: usize) -> Option<(&[f64], bool)> {
         let sh = self.shared.as_ref()?;
-        let k = sh.slot[q as usize];
-        let n = sh.slot.len();
-        (k != NONE).then(|| &sh.rows[k as usize * n..(k as usize + 1) * n])
+        let row = |k: u32| &sh.rows[k as usize * sh.width..(k as usize + 1) * sh.width];
+        if sh.pair_slot.is_empty() {
+            let k = sh.slot[query.route[i] as usize];
+            (k != NONE).then(|| (row(k), false))
+        } else {
+            let pair = (query.route[i.checked_sub(1)?], query.route[i]);
+            sh.pair_slot.get(&pair).map(|&k| (row(k), true))
+        }
     }
 
     /// How many leading lengths of `query` the forest covers: while the
@@ -272,10 +358,10 @@ impl StraightForest {
         for m in 1..=big_m {
             let i = m - 1;
             let lv = &self.levels[i];
-            let shared = self.shared_row(query.route[i]);
+            let shared = self.shared_row(query, i);
             if i == 0 {
                 match shared {
-                    Some(r) => {
+                    Some((r, _)) => {
                         fw.score[0].clear();
                         fw.score[0].extend_from_slice(r);
                     }
@@ -294,7 +380,7 @@ impl StraightForest {
                 };
                 let dense = match &step {
                     Some(step) => step.dense(steps),
-                    None => shared.map(|r| (r, false)),
+                    None => shared,
                 };
                 match dense {
                     Some((r, false)) => {
@@ -359,7 +445,10 @@ impl StraightForest {
         let i = big_m - 1;
         let lv = &self.levels[i];
         let qbit = query.turns.get(i).copied();
-        let step = StepCosts::prepare(sg, cost, edge_rows, query, big_m, alive, steps);
+        let step = match self.shared_row(query, big_m) {
+            Some(row) => StepCosts::from_row(sg, cost, query, big_m, row, steps),
+            None => StepCosts::prepare(sg, cost, edge_rows, query, big_m, alive, steps),
+        };
         tree.clear();
         tree.track_flat = flat;
         cur.clear();
