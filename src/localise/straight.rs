@@ -667,6 +667,44 @@ impl StraightForest {
 /// are above the top-k's threshold, and a scan that stops at each one
 /// mispredicts or waits on every compare.
 fn first_not_above(scores: &[f64], thr: f64) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::has_avx2() {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { first_not_above_avx2(scores, thr) };
+    }
+    first_not_above_portable(scores, thr)
+}
+
+/// [`first_not_above`] sixteen scores at a time: one compare and mask per
+/// four, one branch per sixteen (the compiler keeps the portable scan
+/// scalar: a profile of `--method fused --turns 30` gave it 4.9 % of the
+/// samples, this one 1.3 %).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn first_not_above_avx2(scores: &[f64], thr: f64) -> usize {
+    use std::arch::x86_64::{
+        _CMP_NGT_UQ, _mm256_cmp_pd, _mm256_loadu_pd, _mm256_movemask_pd, _mm256_set1_pd,
+    };
+    let t = _mm256_set1_pd(thr);
+    let mut blocks = scores.chunks_exact(16);
+    for (b, block) in (&mut blocks).enumerate() {
+        // (`NGT_UQ`: not above, NaN included, as `!(x > thr)`.)
+        let mask = |k: usize| {
+            // SAFETY: `block` holds 16 values, so `4k..4k + 4` is in it.
+            let x = unsafe { _mm256_loadu_pd(block.as_ptr().add(4 * k)) };
+            _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGT_UQ>(x, t)) as u32
+        };
+        let m = mask(0) | mask(1) << 4 | mask(2) << 8 | mask(3) << 12;
+        if m != 0 {
+            return b * 16 + m.trailing_zeros() as usize;
+        }
+    }
+    let base = scores.len() - blocks.remainder().len();
+    base + first_not_above_portable(blocks.remainder(), thr)
+}
+
+/// [`first_not_above`] without vector instructions.
+fn first_not_above_portable(scores: &[f64], thr: f64) -> usize {
     const BLOCK: usize = 16;
     let not_above = |x: &f64| !(*x > thr);
     let mut blocks = scores.chunks_exact(BLOCK);
@@ -715,12 +753,13 @@ fn on_path(levels: &[Level], i: usize, j: u32, loc: u32) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::first_not_above;
+    use super::{first_not_above, first_not_above_portable};
     use proptest::prelude::*;
 
     proptest! {
-        /// The blocked scan finds what a plain scan finds, across block
-        /// ends, with ties at the threshold and NaN (never above it).
+        /// The blocked scans (vectorised where the CPU can, and portable)
+        /// find what a plain scan finds, across block ends, with ties at
+        /// the threshold and NaN (never above it).
         #[test]
         fn blocked_scan_is_the_plain_scan(
             scores in prop::collection::vec(prop_oneof![0.0f64..4.0, Just(2.0), Just(f64::NAN)], 0..70),
@@ -728,6 +767,7 @@ mod tests {
         ) {
             let want = scores.iter().position(|&x| !(x > thr)).unwrap_or(scores.len());
             prop_assert_eq!(first_not_above(&scores, thr), want);
+            prop_assert_eq!(first_not_above_portable(&scores, thr), want);
         }
     }
 }
