@@ -38,6 +38,25 @@ macro_rules! dispatch {
             $body($($arg),*)
         }
     };
+    // A body generic over `const AVX2: bool`, told which copy it is in (so
+    // that it may call intrinsics in the AVX2 one).
+    ($name:ident, $avx:ident, $body:ident::<AVX2>, ($($arg:ident: $ty:ty),*)) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if $crate::localise::simd::has_avx2() {
+                // SAFETY: the CPU supports AVX2 and FMA (checked just above),
+                // which is all `$avx` requires.
+                unsafe { $avx($($arg),*) };
+                return;
+            }
+            $body::<false>($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $avx($($arg: $ty),*) {
+            $body::<true>($($arg),*)
+        }
+    };
 }
 pub(crate) use dispatch;
 
@@ -326,19 +345,19 @@ pub fn euclid_exact_gather(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]
     euclid_gather(x, map, locs, out);
 }
 
-dispatch!(euclid_gather, euclid_gather_avx2, euclid_gather_body, (x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]));
+dispatch!(euclid_gather, euclid_gather_avx2, euclid_gather_body::<AVX2>, (x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]));
 
 /// Rows per block of the gathering kernels.
 const GATHER_ROWS: usize = 8;
 
 #[inline(always)]
-fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
+fn euclid_gather_body<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
     let dim = x.len();
     let row = |v: u32| &map[v as usize * dim..(v as usize + 1) * dim];
     let mut ls = locs.chunks_exact(GATHER_ROWS);
     let mut os = out.chunks_exact_mut(GATHER_ROWS);
     for (l, o) in (&mut ls).zip(&mut os) {
-        for (o, a) in o.iter_mut().zip(gather_block(x, map, l)) {
+        for (o, a) in o.iter_mut().zip(gather_block::<AVX2>(x, map, l)) {
             *o = a.sqrt();
         }
     }
@@ -349,11 +368,25 @@ fn euclid_gather_body(x: &[f32], map: &[f32], locs: &[u32], out: &mut [f64]) {
 
 /// The squared distances from `x` to the [`GATHER_ROWS`] map rows `locs`
 /// (`map` row-major), each summed in [`super::golden::step_cost`]'s order.
+/// In the AVX2 copy of a kernel (`AVX2`), four rows at a time with vector
+/// instructions where the dimension allows ([`gather_quad`]).
 #[inline(always)]
-fn gather_block(x: &[f32], map: &[f32], locs: &[u32]) -> [f64; GATHER_ROWS] {
+fn gather_block<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f64; GATHER_ROWS] {
     let dim = x.len();
     let rows: [&[f32]; GATHER_ROWS] =
         std::array::from_fn(|j| &map[locs[j] as usize * dim..(locs[j] as usize + 1) * dim]);
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 && dim % 4 == 0 {
+        // SAFETY: `AVX2` is set only in the copies of the kernels that run
+        // where the CPU has AVX2 (`dispatch!`).
+        let (lo, hi) = unsafe {
+            (
+                gather_quad(x, [rows[0], rows[1], rows[2], rows[3]]),
+                gather_quad(x, [rows[4], rows[5], rows[6], rows[7]]),
+            )
+        };
+        return std::array::from_fn(|j| if j < 4 { lo[j] } else { hi[j - 4] });
+    }
     // (`-0.0`, the start of `Sum`, so that even an empty sum is the same.)
     let mut acc = [-0.0f64; GATHER_ROWS];
     for (d, &a) in x.iter().enumerate() {
@@ -364,6 +397,47 @@ fn gather_block(x: &[f32], map: &[f32], locs: &[u32]) -> [f64; GATHER_ROWS] {
         }
     }
     acc
+}
+
+/// The squared distances from `x` (a multiple of four dimensions) to four
+/// map rows, each lane summing in [`super::golden::step_cost`]'s order.
+/// Four dimensions of the four rows are loaded and transposed at a time,
+/// so each lane's subtraction, product and sum are vector instructions
+/// (the compiler leaves the plain loop scalar: a row's dimensions lie
+/// along it, the lanes across rows).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gather_quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
+    use std::arch::x86_64::{
+        _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
+        _mm256_add_pd, _mm256_cvtps_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
+        _mm256_sub_pd,
+    };
+    let dim = x.len();
+    assert!(dim % 4 == 0 && rows.iter().all(|r| r.len() == dim));
+    // (`-0.0`, the start of `Sum`.)
+    let mut acc = _mm256_set1_pd(-0.0);
+    for d in (0..dim).step_by(4) {
+        // SAFETY: each row holds `dim` values (asserted) and `d + 4 ≤ dim`.
+        let [a, b, c, e] = rows.map(|r| unsafe { _mm_loadu_ps(r.as_ptr().add(d)) });
+        let (ab_lo, ab_hi) = (_mm_unpacklo_ps(a, b), _mm_unpackhi_ps(a, b));
+        let (ce_lo, ce_hi) = (_mm_unpacklo_ps(c, e), _mm_unpackhi_ps(c, e));
+        // Dimension d + k of the four rows.
+        let dims = [
+            _mm_movelh_ps(ab_lo, ce_lo),
+            _mm_movehl_ps(ce_lo, ab_lo),
+            _mm_movelh_ps(ab_hi, ce_hi),
+            _mm_movehl_ps(ce_hi, ab_hi),
+        ];
+        for (k, y) in dims.into_iter().enumerate() {
+            let u = _mm256_sub_pd(_mm256_set1_pd(f64::from(x[d + k])), _mm256_cvtps_pd(y));
+            acc = _mm256_add_pd(acc, _mm256_mul_pd(u, u));
+        }
+    }
+    let mut out = [0.0; 4];
+    // SAFETY: `out` holds four values.
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
+    out
 }
 
 /// One descriptor pair of a fused Euclidean cost
@@ -425,10 +499,10 @@ pub fn fused_euclid_exact_gather(parts: &[FusedPart<'_>], locs: &[u32], out: &mu
     fused_gather(parts, locs, out);
 }
 
-dispatch!(fused_gather, fused_gather_avx2, fused_gather_body, (parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]));
+dispatch!(fused_gather, fused_gather_avx2, fused_gather_body::<AVX2>, (parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]));
 
 #[inline(always)]
-fn fused_gather_body(parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]) {
+fn fused_gather_body<const AVX2: bool>(parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]) {
     let Some((first, rest)) = parts.split_first() else {
         out.fill(std::iter::empty::<f64>().sum());
         return;
@@ -436,12 +510,12 @@ fn fused_gather_body(parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]) {
     let mut ls = locs.chunks_exact(GATHER_ROWS);
     let mut os = out.chunks_exact_mut(GATHER_ROWS);
     for (l, o) in (&mut ls).zip(&mut os) {
-        let acc = gather_block(first.x, first.map, l);
+        let acc = gather_block::<AVX2>(first.x, first.map, l);
         for (o, a) in o.iter_mut().zip(acc) {
             *o = a.sqrt() * first.weight;
         }
         for p in rest {
-            let acc = gather_block(p.x, p.map, l);
+            let acc = gather_block::<AVX2>(p.x, p.map, l);
             for (o, a) in o.iter_mut().zip(acc) {
                 *o += a.sqrt() * p.weight;
             }
