@@ -644,9 +644,11 @@ pub(crate) struct StepBufs {
     costs: StepMemo,
     /// Per-step memo of edge costs, by CSR edge index.
     edge_memo: StepMemo,
-    /// Locations whose costs [`StepCosts::resolve`] computes together, and
-    /// their costs.
+    /// Locations (or CSR edges, `want_from → want_to`) whose costs
+    /// [`StepCosts::resolve`] computes together, and their costs.
     want: Vec<u32>,
+    want_from: Vec<u32>,
+    want_to: Vec<u32>,
     got: Vec<f64>,
     /// The candidates whose scores wait on them: (node, penalty).
     waiting: Vec<(u32, f64)>,
@@ -767,20 +769,28 @@ impl<'c> StepCosts<'c> {
         }
     }
 
-    /// [`StepCosts::get`], except that a location cost not yet known is
+    /// [`StepCosts::get`], except that a memoised cost not yet known is
     /// left for [`StepCosts::resolve`] (`None`): the model then computes
-    /// them together ([`CostModel::costs`]), faster than one by one.
+    /// them together ([`CostModel::costs`], [`CostModel::edge_cost_row`]),
+    /// faster than one by one.
     #[inline]
     pub(crate) fn get_later(&self, bufs: &mut StepBufs, v: u32, o: usize, s: u32) -> Option<f64> {
-        if self.src != StepSource::Memo {
-            return Some(self.get(bufs, v, o, s));
-        }
-        let i = s as usize;
-        let memo = &mut bufs.costs;
+        let (memo, i) = match self.src {
+            StepSource::Memo => (&mut bufs.costs, s as usize),
+            StepSource::EdgeMemo => (
+                &mut bufs.edge_memo,
+                self.sg.edge_start[v as usize] as usize + o,
+            ),
+            StepSource::Row | StepSource::EdgeRow => return Some(self.get(bufs, v, o, s)),
+        };
         if memo.claim(i) {
             // Costs are finite: NaN marks one that is wanted.
             memo.set(i, f64::NAN);
-            bufs.want.push(s);
+            bufs.want.push(i as u32);
+            if self.src == StepSource::EdgeMemo {
+                bufs.want_from.push(v);
+                bufs.want_to.push(s);
+            }
             return None;
         }
         let d = memo.vals[i];
@@ -793,7 +803,10 @@ impl<'c> StepCosts<'c> {
     pub(crate) fn resolve(&self, bufs: &mut StepBufs, tree: &mut Tree) {
         let StepBufs {
             costs,
+            edge_memo,
             want,
+            want_from,
+            want_to,
             got,
             waiting,
             ..
@@ -802,15 +815,33 @@ impl<'c> StepCosts<'c> {
             return;
         }
         got.resize(want.len(), 0.0);
-        self.cost.costs(self.m, self.q, want, got);
-        for (&s, &c) in want.iter().zip(got.iter()) {
-            costs.set(s as usize, c);
+        let edge = self.src == StepSource::EdgeMemo;
+        let memo = if edge {
+            let lists = (&want_from[..], &want_to[..]);
+            self.cost
+                .edge_cost_row(self.m, self.q_prev, self.q, lists, got);
+            want_from.clear();
+            want_to.clear();
+            edge_memo
+        } else {
+            self.cost.costs(self.m, self.q, want, got);
+            costs
+        };
+        for (&k, &c) in want.iter().zip(got.iter()) {
+            memo.set(k as usize, c);
         }
         want.clear();
         for &(id, penalty) in waiting.iter() {
             let i = id as usize;
-            let d = costs.vals[tree.loc[i] as usize];
-            tree.score[i] = tree.score[tree.parent[i] as usize] + (penalty + d);
+            let p = tree.parent[i] as usize;
+            // (An edge cost is memoised by CSR edge: the parent's first edge
+            // plus the successor number.)
+            let k = if edge {
+                self.sg.edge_start[tree.loc[p] as usize] as usize + tree.ord[i] as usize
+            } else {
+                tree.loc[i] as usize
+            };
+            tree.score[i] = tree.score[p] + (penalty + memo.vals[k]);
         }
         waiting.clear();
     }

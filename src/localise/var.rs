@@ -343,6 +343,21 @@ impl CostModel for VarCost {
         s
     }
 
+    /// The listed edges' costs together, each summed in
+    /// [`Self::edge_cost`]'s order (the same bits): the tree engine's
+    /// memoised steps list their new edges, and the AVX2 copy does four
+    /// edges' sums as vector instructions ([`var_edge_quad`]).
+    fn edge_cost_row(
+        &self,
+        _step: usize,
+        q_prev: u32,
+        q: u32,
+        (from, to): (&[u32], &[u32]),
+        out: &mut [f64],
+    ) {
+        var_edge_list(self, (q_prev, q), (from, to), out);
+    }
+
     fn edge_rows<'s>(&'s self, from: &[u32], to: &[u32]) -> Box<dyn EdgeRows + 's> {
         Box::new(VarEdgeRows::new(self, from, to))
     }
@@ -484,6 +499,86 @@ impl EdgeRows for VarEdgeRows<'_> {
     }
 }
 
+dispatch!(var_edge_list, var_edge_list_avx2, var_edge_list_body::<AVX2>, (var: &VarCost, query: (u32, u32), edges: (&[u32], &[u32]), out: &mut [f64]));
+
+#[inline(always)]
+fn var_edge_list_body<const AVX2: bool>(
+    var: &VarCost,
+    (q_prev, q): (u32, u32),
+    (from, to): (&[u32], &[u32]),
+    out: &mut [f64],
+) {
+    let d = var.dim;
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 && d % 4 == 0 {
+        let (qn, qp) = (
+            VarCost::row(&var.q_now, q, d),
+            VarCost::row(&var.q_prev, q_prev, d),
+        );
+        let change: Vec<f64> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
+        let quads = from.chunks_exact(4).zip(to.chunks_exact(4));
+        for ((u, v), o) in quads.zip(out.chunks_exact_mut(4)) {
+            let map = |j: usize| {
+                (
+                    VarCost::row(&var.m_now, v[j], d),
+                    VarCost::row(&var.m_prev, u[j], d),
+                )
+            };
+            // SAFETY: `AVX2` is set only in the copy that runs where the
+            // CPU has AVX2 (`dispatch!`).
+            o.copy_from_slice(&unsafe { var_edge_quad(&change, [map(0), map(1), map(2), map(3)]) });
+            done += 4;
+        }
+    }
+    for ((o, &u), &v) in out.iter_mut().zip(from).zip(to).skip(done) {
+        *o = var.edge_cost(1, q_prev, q, u, v);
+    }
+}
+
+/// Four edges' [`VarCost::edge_cost`]: `Σ_k (c_k − (n_k − p_k))²` for the
+/// query's change `c` (a multiple of four dimensions) and each edge's map
+/// rows `(n, p)`, each lane summing in that order from `0`. Four
+/// dimensions of the four edges are loaded and transposed at a time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn var_edge_quad(change: &[f64], edges: [(&[f64], &[f64]); 4]) -> [f64; 4] {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd, _mm256_set1_pd,
+        _mm256_setzero_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd,
+    };
+    let d = change.len();
+    assert!(d % 4 == 0 && edges.iter().all(|(n, p)| n.len() == d && p.len() == d));
+    let mut acc = _mm256_setzero_pd();
+    for k in (0..d).step_by(4) {
+        // Each edge's map side of dimensions k..k + 4, as in `edge_cost`.
+        // SAFETY: each row holds `d` values (asserted) and `k + 4 ≤ d`.
+        let [a, b, c, e] = edges.map(|(n, p)| unsafe {
+            _mm256_sub_pd(
+                _mm256_loadu_pd(n.as_ptr().add(k)),
+                _mm256_loadu_pd(p.as_ptr().add(k)),
+            )
+        });
+        let (ab_lo, ab_hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+        let (ce_lo, ce_hi) = (_mm256_unpacklo_pd(c, e), _mm256_unpackhi_pd(c, e));
+        // Dimension k + i of the four edges.
+        let dims = [
+            _mm256_permute2f128_pd::<0x20>(ab_lo, ce_lo),
+            _mm256_permute2f128_pd::<0x20>(ab_hi, ce_hi),
+            _mm256_permute2f128_pd::<0x31>(ab_lo, ce_lo),
+            _mm256_permute2f128_pd::<0x31>(ab_hi, ce_hi),
+        ];
+        for (i, m) in dims.into_iter().enumerate() {
+            let u = _mm256_sub_pd(_mm256_set1_pd(change[k + i]), m);
+            acc = _mm256_add_pd(acc, _mm256_mul_pd(u, u));
+        }
+    }
+    let mut out = [0.0; 4];
+    // SAFETY: `out` holds four values.
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
+    out
+}
+
 dispatch!(var_edge_row, var_edge_row_avx2, var_edge_row_body, (change: &[f64], map_side: &[f64], out: &mut [f64]));
 
 #[inline(always)]
@@ -550,6 +645,34 @@ mod tests {
                 for (v, &c) in row.iter().enumerate() {
                     prop_assert_eq!(c.to_bits(), var.cost(0, q, v as u32).to_bits(), "q {} v {}", q, v);
                 }
+            }
+        }
+
+        /// Listed edges' costs (the tree engine's memoised steps; groups of
+        /// four and the rest, at dimensions that are and are not a multiple
+        /// of four) are bit for bit the single edge costs.
+        #[test]
+        fn listed_edge_costs_are_the_single_costs(
+            dim in 1usize..10,
+            rows in 2usize..40,
+            vals in proptest::collection::vec(-2.0f32..2.0, 2 * 40 * 10),
+            picks in proptest::collection::vec(any::<u32>(), 0..30),
+        ) {
+            let pair = FeaturePair {
+                name: "t".into(),
+                image: Descriptors { dim, data: vals[..rows * dim].to_vec() },
+                map: Descriptors { dim, data: vals[40 * 10..40 * 10 + rows * dim].to_vec() },
+                metric: Metric::Euclidean,
+            };
+            let ids: Vec<(u32, u32)> = (0..rows as u32).map(|i| (i, i)).collect();
+            let matches: Vec<Vec<(u32, u32)>> = ids.chunks(5).map(<[_]>::to_vec).collect();
+            let var = VarCost::calibrate(&[&pair], &matches);
+            let from: Vec<u32> = picks.iter().map(|&k| k % rows as u32).collect();
+            let to: Vec<u32> = picks.iter().map(|&k| (k / 7) % rows as u32).collect();
+            let mut out = vec![f64::NAN; from.len()];
+            var.edge_cost_row(2, 1, 0, (&from, &to), &mut out);
+            for ((&c, &u), &v) in out.iter().zip(&from).zip(&to) {
+                prop_assert_eq!(c.to_bits(), var.edge_cost(2, 1, 0, u, v).to_bits(), "{} -> {}", u, v);
             }
         }
     }
