@@ -63,7 +63,7 @@ impl CostModel for DescriptorCost<'_> {
         if self.columns.is_empty() {
             self.features.cost_row(q, out);
         } else {
-            out.clear();
+            // (No clearing first: the kernels write every value.)
             out.resize(self.features.map.rows(), 0.0);
             let x = self.features.image.row(q as usize);
             match self.features.metric {
@@ -256,7 +256,7 @@ impl CostModel for FusedCost<'_> {
     /// time took about twice as long under the hard turn constraint.
     fn cost_row(&self, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
         if let Some(parts) = self.euclid_parts(q, |k| &self.rows[k].columns) {
-            out.clear();
+            // (No clearing first: the kernel writes every value.)
             out.resize(n, 0.0);
             simd::fused_euclid_exact_cols(&parts, out);
             return;

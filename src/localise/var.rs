@@ -315,7 +315,7 @@ impl CostModel for VarCost {
     /// its order): the scalar row was 8 % of `--method ar --turns 30`.
     fn cost_row(&self, _step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
         let rows = self.m_first.len().checked_div(self.dim).unwrap_or(0);
-        out.clear();
+        // (No clearing first: the kernel writes every value.)
         out.resize(rows, 0.0);
         let x = Self::row(&self.q_first, q, self.dim);
         simd::sq_dist_cols(x, &self.first_cols, out);
