@@ -376,7 +376,7 @@ fn gather_block<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f64;
     let rows: [&[f32]; GATHER_ROWS] =
         std::array::from_fn(|j| &map[locs[j] as usize * dim..(locs[j] as usize + 1) * dim]);
     #[cfg(target_arch = "x86_64")]
-    if AVX2 && dim % 4 == 0 {
+    if AVX2 && dim.is_multiple_of(4) {
         // SAFETY: `AVX2` is set only in the copies of the kernels that run
         // where the CPU has AVX2 (`dispatch!`).
         let (lo, hi) = unsafe {
@@ -414,7 +414,7 @@ fn gather_quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
         _mm256_sub_pd,
     };
     let dim = x.len();
-    assert!(dim % 4 == 0 && rows.iter().all(|r| r.len() == dim));
+    assert!(dim.is_multiple_of(4) && rows.iter().all(|r| r.len() == dim));
     // (`-0.0`, the start of `Sum`.)
     let mut acc = _mm256_set1_pd(-0.0);
     for d in (0..dim).step_by(4) {

@@ -688,7 +688,7 @@ fn first_not_above_avx2(scores: &[f64], thr: f64) -> usize {
     let t = _mm256_set1_pd(thr);
     let mut blocks = scores.chunks_exact(16);
     for (b, block) in (&mut blocks).enumerate() {
-        // (`NGT_UQ`: not above, NaN included, as `!(x > thr)`.)
+        // (`NGT_UQ`: not above, NaN included.)
         let mask = |k: usize| {
             // SAFETY: `block` holds 16 values, so `4k..4k + 4` is in it.
             let x = unsafe { _mm256_loadu_pd(block.as_ptr().add(4 * k)) };
@@ -706,7 +706,7 @@ fn first_not_above_avx2(scores: &[f64], thr: f64) -> usize {
 /// [`first_not_above`] without vector instructions.
 fn first_not_above_portable(scores: &[f64], thr: f64) -> usize {
     const BLOCK: usize = 16;
-    let not_above = |x: &f64| !(*x > thr);
+    let not_above = |x: &f64| x.partial_cmp(&thr) != Some(Ordering::Greater);
     let mut blocks = scores.chunks_exact(BLOCK);
     for (b, block) in (&mut blocks).enumerate() {
         if block.iter().fold(false, |any, x| any | not_above(x)) {
@@ -765,7 +765,10 @@ mod tests {
             scores in prop::collection::vec(prop_oneof![0.0f64..4.0, Just(2.0), Just(f64::NAN)], 0..70),
             thr in prop_oneof![0.0f64..4.0, Just(2.0), Just(f64::INFINITY)],
         ) {
-            let want = scores.iter().position(|&x| !(x > thr)).unwrap_or(scores.len());
+            let want = scores
+                .iter()
+                .position(|x| x.partial_cmp(&thr) != Some(std::cmp::Ordering::Greater))
+                .unwrap_or(scores.len());
             prop_assert_eq!(first_not_above(&scores, thr), want);
             prop_assert_eq!(first_not_above_portable(&scores, thr), want);
         }

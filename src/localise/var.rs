@@ -511,7 +511,7 @@ fn var_edge_list_body<const AVX2: bool>(
     let d = var.dim;
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if AVX2 && d % 4 == 0 {
+    if AVX2 && d.is_multiple_of(4) {
         let (qn, qp) = (
             VarCost::row(&var.q_now, q, d),
             VarCost::row(&var.q_prev, q_prev, d),
@@ -548,7 +548,7 @@ fn var_edge_quad(change: &[f64], edges: [(&[f64], &[f64]); 4]) -> [f64; 4] {
         _mm256_setzero_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd,
     };
     let d = change.len();
-    assert!(d % 4 == 0 && edges.iter().all(|(n, p)| n.len() == d && p.len() == d));
+    assert!(d.is_multiple_of(4) && edges.iter().all(|(n, p)| n.len() == d && p.len() == d));
     let mut acc = _mm256_setzero_pd();
     for k in (0..d).step_by(4) {
         // Each edge's map side of dimensions k..k + 4, as in `edge_cost`.
