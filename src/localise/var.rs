@@ -619,6 +619,27 @@ mod tests {
     use crate::localise::golden::{Descriptors, Metric};
     use proptest::prelude::*;
 
+    /// A model of one Euclidean pair (`rows` descriptors of `dim` values on
+    /// each side), calibrated on pseudo-matches along the identity in
+    /// routes of 5.
+    fn identity_model(dim: usize, rows: usize, image: &[f32], map: &[f32]) -> VarCost {
+        let pair = FeaturePair {
+            name: "t".into(),
+            image: Descriptors {
+                dim,
+                data: image.to_vec(),
+            },
+            map: Descriptors {
+                dim,
+                data: map.to_vec(),
+            },
+            metric: Metric::Euclidean,
+        };
+        let ids: Vec<(u32, u32)> = (0..rows as u32).map(|i| (i, i)).collect();
+        let matches: Vec<Vec<(u32, u32)>> = ids.chunks(5).map(<[_]>::to_vec).collect();
+        VarCost::calibrate(&[&pair], &matches)
+    }
+
     proptest! {
         /// The first step's whole rows are bit for bit the single costs,
         /// across full 32-location blocks and the rest.
@@ -628,16 +649,7 @@ mod tests {
             rows in 2usize..80,
             vals in proptest::collection::vec(-2.0f32..2.0, 2 * 80 * 6),
         ) {
-            let pair = FeaturePair {
-                name: "t".into(),
-                image: Descriptors { dim, data: vals[..rows * dim].to_vec() },
-                map: Descriptors { dim, data: vals[80 * 6..80 * 6 + rows * dim].to_vec() },
-                metric: Metric::Euclidean,
-            };
-            // Pseudo-matches along the identity, in routes of 5.
-            let ids: Vec<(u32, u32)> = (0..rows as u32).map(|i| (i, i)).collect();
-            let matches: Vec<Vec<(u32, u32)>> = ids.chunks(5).map(<[_]>::to_vec).collect();
-            let var = VarCost::calibrate(&[&pair], &matches);
+            let var = identity_model(dim, rows, &vals[..rows * dim], &vals[80 * 6..80 * 6 + rows * dim]);
             let mut row = Vec::new();
             for q in 0..rows as u32 {
                 var.cost_row(0, q, &mut row, rows);
@@ -658,15 +670,7 @@ mod tests {
             vals in proptest::collection::vec(-2.0f32..2.0, 2 * 40 * 10),
             picks in proptest::collection::vec(any::<u32>(), 0..30),
         ) {
-            let pair = FeaturePair {
-                name: "t".into(),
-                image: Descriptors { dim, data: vals[..rows * dim].to_vec() },
-                map: Descriptors { dim, data: vals[40 * 10..40 * 10 + rows * dim].to_vec() },
-                metric: Metric::Euclidean,
-            };
-            let ids: Vec<(u32, u32)> = (0..rows as u32).map(|i| (i, i)).collect();
-            let matches: Vec<Vec<(u32, u32)>> = ids.chunks(5).map(<[_]>::to_vec).collect();
-            let var = VarCost::calibrate(&[&pair], &matches);
+            let var = identity_model(dim, rows, &vals[..rows * dim], &vals[40 * 10..40 * 10 + rows * dim]);
             let from: Vec<u32> = picks.iter().map(|&k| k % rows as u32).collect();
             let to: Vec<u32> = picks.iter().map(|&k| (k / 7) % rows as u32).collect();
             let mut out = vec![f64::NAN; from.len()];
