@@ -211,11 +211,7 @@ impl StraightForest {
                 uses[class(q)] += 1;
             }
         }
-        let mut qs: Vec<u32> = (0..n as u32)
-            .filter(|&q| uses[q as usize] >= SHARED_ROW_USES)
-            .collect();
-        qs.sort_by_key(|&q| std::cmp::Reverse(uses[q as usize]));
-        qs.truncate(SHARED_ROW_BYTES / (8 * n.max(1)));
+        let qs = most_used((0..n as u32).map(|q| (q, uses[q as usize])), n);
         if qs.is_empty() {
             return self;
         }
@@ -258,25 +254,18 @@ impl StraightForest {
                 *uses.entry((w[0], w[1])).or_default() += 1;
             }
         }
-        let mut pairs: Vec<((u32, u32), u32)> = uses
-            .into_iter()
-            .filter(|&(_, u)| u >= SHARED_ROW_USES)
-            .collect();
-        // (The most used first; ties by pair, so the choice is the same
-        // from run to run.)
-        pairs.sort_unstable_by_key(|&(pair, u)| (std::cmp::Reverse(u), pair));
-        pairs.truncate(SHARED_ROW_BYTES / (8 * width.max(1)));
+        let pairs = most_used(uses.into_iter(), width);
         if pairs.is_empty() {
             return self;
         }
         let mut rows = SPARE_ROWS.take(pairs.len() * width);
         rows.par_chunks_mut(width)
             .zip(&pairs)
-            .for_each(|(out, &((q_prev, q), _))| edge_rows.row(1, q_prev, q, out));
+            .for_each(|(out, &(q_prev, q))| edge_rows.row(1, q_prev, q, out));
         let pair_slot = pairs
             .iter()
             .enumerate()
-            .map(|(k, &(pair, _))| (pair, k as u32))
+            .map(|(k, &pair)| (pair, k as u32))
             .collect();
         self.shared = Some(SharedRows {
             slot: Vec::new(),
@@ -734,6 +723,17 @@ fn push(tree: &mut Tree, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
     } else {
         tree.push(loc, parent, score, ord)
     }
+}
+
+/// The keys (query locations or pairs) with [`SHARED_ROW_USES`] or more
+/// uses, the most used first (ties by key, so the choice is the same from
+/// run to run), as many as rows of `width` values fit in
+/// [`SHARED_ROW_BYTES`].
+fn most_used<K: Ord + Copy>(uses: impl Iterator<Item = (K, u32)>, width: usize) -> Vec<K> {
+    let mut keys: Vec<(K, u32)> = uses.filter(|&(_, u)| u >= SHARED_ROW_USES).collect();
+    keys.sort_unstable_by_key(|&(key, u)| (std::cmp::Reverse(u), key));
+    keys.truncate(SHARED_ROW_BYTES / (8 * width.max(1)));
+    keys.into_iter().map(|(key, _)| key).collect()
 }
 
 /// Whether `loc` is on the path of node `j` of level `i`.
