@@ -137,7 +137,7 @@ pub(crate) fn margin(dim: usize) -> f32 {
     }
 }
 
-dispatch!(euclid_rows, euclid_avx2, euclid_body, (x: &[f32], nx: f32, map: (&[f32], &[f32]), n: usize, span: (usize, usize), out: &mut [f32], bound: (f32, bool)));
+dispatch!(euclid_rows, euclid_avx2, euclid_body::<AVX2>, (x: &[f32], nx: f32, map: (&[f32], &[f32]), n: usize, span: (usize, usize), out: &mut [f32], bound: (f32, bool)));
 
 /// Lower bounds of the Euclidean distances (`root`) or squared distances
 /// from `x` (squared norm `nx`) to the `n` columns of `tmap` (dimension-major;
@@ -177,10 +177,53 @@ pub(crate) fn euclid_many(
     }
 }
 
-/// [`euclid`] of the positions `span` (`lo..hi`) into `out` (`hi − lo`
-/// values).
+/// Positions per block of [`euclid_body`]: their dot products stay in
+/// registers over every dimension (four AVX2 registers).
+const DOT_LANES: usize = 32;
+
+/// `Σ_d x_d · tmap[d][p + k]` for the [`DOT_LANES`] positions `p + k`, in
+/// dimension order (fused in the AVX2 copy, whose accumulators the
+/// compiler would otherwise keep in memory).
 #[inline(always)]
-fn euclid_body(
+fn dot_block<const AVX2: bool>(x: &[f32], tmap: &[f32], n: usize, p: usize) -> [f32; DOT_LANES] {
+    let mut acc = [0f32; DOT_LANES];
+    assert!(x.is_empty() || (x.len() - 1) * n + p + DOT_LANES <= tmap.len());
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        use std::arch::x86_64::{
+            _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
+        };
+        // SAFETY: this copy runs only where the CPU has AVX2 and FMA; each
+        // load reads `tmap[d·n + p + 8k ..][..8]`, within bounds (asserted).
+        unsafe {
+            let mut a = [_mm256_setzero_ps(); DOT_LANES / 8];
+            for (d, &xd) in x.iter().enumerate() {
+                let (xv, col) = (_mm256_set1_ps(xd), tmap.as_ptr().add(d * n + p));
+                for (k, a) in a.iter_mut().enumerate() {
+                    *a = _mm256_fmadd_ps(xv, _mm256_loadu_ps(col.add(8 * k)), *a);
+                }
+            }
+            for (k, a) in a.iter().enumerate() {
+                _mm256_storeu_ps(acc.as_mut_ptr().add(8 * k), *a);
+            }
+        }
+        return acc;
+    }
+    for (d, &xd) in x.iter().enumerate() {
+        let col = &tmap[d * n + p..d * n + p + DOT_LANES];
+        for (a, &y) in acc.iter_mut().zip(col) {
+            *a += xd * y;
+        }
+    }
+    acc
+}
+
+/// [`euclid`] of the positions `span` (`lo..hi`) into `out` (`hi − lo`
+/// values). Each dot product sums in dimension order, fused in the AVX2
+/// copy (which only narrows its error), so a position's bound does not
+/// depend on `span`.
+#[inline(always)]
+fn euclid_body<const AVX2: bool>(
     x: &[f32],
     nx: f32,
     (tmap, norms): (&[f32], &[f32]),
@@ -189,41 +232,33 @@ fn euclid_body(
     out: &mut [f32],
     (rel, root): (f32, bool),
 ) {
-    let out = &mut out[..hi - lo];
-    out.fill(0.0);
-    let mut chunks = x.chunks_exact(4);
-    let mut d = 0;
-    for c in &mut chunks {
-        let col = |k: usize| &tmap[(d + k) * n + lo..(d + k) * n + hi];
-        let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
-        let (x0, x1, x2, x3) = (c[0], c[1], c[2], c[3]);
-        for ((((o, &a), &b), &e), &f) in out.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
-            *o += (x0 * a + x1 * b) + (x2 * e + x3 * f);
+    let madd = |a: f32, x: f32, y: f32| if AVX2 { x.mul_add(y, a) } else { a + x * y };
+    let lower = |dot: f32, ny: f32| {
+        let s = nx + ny;
+        let t = s - 2.0 * dot - rel * s;
+        if root {
+            (if t > 0.0 { t } else { 0.0 }).sqrt() * (1.0 - 1e-6)
+        } else if t > 0.0 {
+            t * (1.0 - 1e-6)
+        } else {
+            0.0
         }
-        d += 4;
+    };
+    let mut p = lo;
+    while p + DOT_LANES <= hi {
+        let acc = dot_block::<AVX2>(x, tmap, n, p);
+        let ny = &norms[p..p + DOT_LANES];
+        for ((o, &a), &ny) in out[p - lo..p - lo + DOT_LANES].iter_mut().zip(&acc).zip(ny) {
+            *o = lower(a, ny);
+        }
+        p += DOT_LANES;
     }
-    for &xd in chunks.remainder() {
-        let c0 = &tmap[d * n + lo..d * n + hi];
-        for (o, &a) in out.iter_mut().zip(c0) {
-            *o += xd * a;
+    for p in p..hi {
+        let mut a = 0f32;
+        for (d, &xd) in x.iter().enumerate() {
+            a = madd(a, xd, tmap[d * n + p]);
         }
-        d += 1;
-    }
-    let norms = &norms[lo..hi];
-    // Two loops, so that each vectorises.
-    if root {
-        for (o, &ny) in out.iter_mut().zip(norms) {
-            let s = nx + ny;
-            let t = s - 2.0 * *o - rel * s;
-            let t = if t > 0.0 { t } else { 0.0 };
-            *o = t.sqrt() * (1.0 - 1e-6);
-        }
-    } else {
-        for (o, &ny) in out.iter_mut().zip(norms) {
-            let s = nx + ny;
-            let t = s - 2.0 * *o - rel * s;
-            *o = if t > 0.0 { t * (1.0 - 1e-6) } else { 0.0 };
-        }
+        out[p - lo] = lower(a, norms[p]);
     }
 }
 
