@@ -532,7 +532,8 @@ proptest! {
     /// A fused cost's whole rows (the tree engine's dense steps) and its
     /// costs at listed locations are its single costs, bit for bit, for
     /// Euclidean and Hamming parts alike, and for Euclidean parts alone
-    /// (one kernel for all parts) across the kernels' block ends.
+    /// (one kernel for all parts) across the kernels' block ends; and its
+    /// bounds (the bounded engine's) stay below them, and close.
     #[test]
     fn fused_rows_are_the_single_costs(
         n in 1usize..80,
@@ -552,11 +553,20 @@ proptest! {
         let b = pair(bsd(0), bsd(1), Metric::Hamming);
         let c = pair(es(2), es(3), Metric::Euclidean);
         let locs: Vec<u32> = (0..n as u32 * 2).map(|k| k * 7 % n as u32).collect();
+        let order: Vec<u32> = (0..n as u32).rev().collect();
         for fused in [FusedCost::new(vec![&a, &b]), FusedCost::new(vec![&a, &c])] {
             let (mut row, mut listed) = (Vec::new(), vec![f64::NAN; locs.len()]);
+            let bounds = fused.bounds(&order);
+            let mut low = vec![f32::NAN; n];
             for q in 0..n as u32 {
                 fused.cost_row(0, q, &mut row, n);
                 prop_assert_eq!(row.len(), n);
+                bounds.row(0, q, &mut low);
+                for (&l, &v) in low.iter().zip(&order) {
+                    let (l, c) = (f64::from(l), row[v as usize]);
+                    prop_assert!(l <= c, "q {} v {}: bound {} above the cost {}", q, v, l, c);
+                    prop_assert!(l >= 0.999 * c - 1e-2, "q {} v {}: bound {} far below {}", q, v, l, c);
+                }
                 for (v, &c) in row.iter().enumerate() {
                     let want = fused.cost(0, q, v as u32);
                     prop_assert_eq!(c.to_bits(), want.to_bits(), "q {} v {}", q, v);

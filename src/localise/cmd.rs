@@ -16,8 +16,9 @@ use super::{calibrated_ar, localise_with, method_label_soft};
 pub enum Method {
     /// The authors' search (accumulated distance, hard turn constraint).
     Authors,
-    /// Beyond the paper: S1 and S2 map descriptors fused (each distance
-    /// weighed by the inverse of its mean), with the authors' search.
+    /// Beyond the paper: S1 and S2 map descriptors fused (each distance,
+    /// summed in f32, weighed by the inverse of its mean), with the
+    /// authors' search.
     Fused,
     /// Beyond the paper: the likelihood of a vector-autoregressive Gaussian
     /// model of the image–map residuals (an HMM whose emission depends on

@@ -122,6 +122,13 @@ impl RowBounds for ExactPairRows<'_> {
 /// no weight is tuned). Used to fuse S1 and S2 map descriptors. (A product
 /// rather than a quotient: with a square root per term, divisions kept the
 /// CPU's divider busy for as long as the distances took to sum.)
+///
+/// A Euclidean `d_k` is the `f32` root of [`simd::fused_sq`], the distance
+/// summed in `f32`: this localiser is yah's own, and `f32` kernels do
+/// about twice the work per instruction of the authors' `f64` sums (on
+/// Union Square, `--method fused --turns 30` took 248 → 205 ms on one
+/// thread with the whole rows alone in `f32`). A Hamming `d_k` is the
+/// authors' count, exact either way.
 pub struct FusedCost<'a> {
     /// The descriptor pairs.
     pub parts: Vec<&'a FeaturePair>,
@@ -207,6 +214,27 @@ impl FusedCost<'_> {
         })
     }
 
+    /// Pair `k`'s whole row of terms ([`fused_part`]) for query location
+    /// `q` into `out` (`n` values): one part of the fused kernel (weight 1,
+    /// so the same bits) where the pair has map columns.
+    fn part_row(&self, k: usize, step: usize, q: u32, out: &mut Vec<f64>, n: usize) {
+        let (p, rows) = (self.parts[k], &self.rows[k]);
+        if p.metric != Metric::Euclidean {
+            rows.cost_row(step, q, out, n);
+        } else if rows.columns.is_empty() {
+            out.clear();
+            out.extend((0..n as u32).map(|v| fused_part(p, q, v)));
+        } else {
+            out.resize(n, 0.0);
+            let part = simd::FusedPart {
+                x: p.image.row(q as usize),
+                map: &rows.columns,
+                weight: 1.0,
+            };
+            simd::fused_euclid_exact_cols(&[part], out);
+        }
+    }
+
     /// Fuses `len` costs of every pair, each pair's written by `part(k,
     /// buffer)`, into `out`: divided and summed in [`CostModel::cost`]'s
     /// order. The sum starts from the first term itself, which is what
@@ -233,12 +261,24 @@ impl FusedCost<'_> {
     }
 }
 
+/// Pair `p`'s term of a fused cost ([`FusedCost`]) between query location
+/// `q` and map location `v`.
+fn fused_part(p: &FeaturePair, q: u32, v: u32) -> f64 {
+    match p.metric {
+        Metric::Euclidean if p.image.dim == p.map.dim => {
+            let (x, y) = (p.image.row(q as usize), p.map.row(v as usize));
+            f64::from(simd::fused_sq(x, y).sqrt())
+        }
+        _ => p.cost(q, v),
+    }
+}
+
 impl CostModel for FusedCost<'_> {
     fn cost(&self, _step: usize, q: u32, v: u32) -> f64 {
         self.parts
             .iter()
             .zip(&self.weights)
-            .map(|(p, w)| p.cost(q, v) * w)
+            .map(|(p, w)| fused_part(p, q, v) * w)
             .sum()
     }
 
@@ -261,7 +301,7 @@ impl CostModel for FusedCost<'_> {
             simd::fused_euclid_exact_cols(&parts, out);
             return;
         }
-        self.fuse(out, n, |k, part| self.rows[k].cost_row(step, q, part, n));
+        self.fuse(out, n, |k, part| self.part_row(k, step, q, part, n));
     }
 
     /// Each pair's costs together ([`FeaturePair::costs`]), fused as in
@@ -273,8 +313,8 @@ impl CostModel for FusedCost<'_> {
         }
         let mut sum = Vec::new();
         self.fuse(&mut sum, locs.len(), |k, part| {
-            part.resize(locs.len(), 0.0);
-            self.parts[k].costs(q, locs, part);
+            part.clear();
+            part.extend(locs.iter().map(|&v| fused_part(self.parts[k], q, v)));
         });
         out.copy_from_slice(&sum);
     }
@@ -283,6 +323,7 @@ impl CostModel for FusedCost<'_> {
         Box::new(FusedRows {
             parts: self.parts.iter().map(|p| pair_bounds(p, order)).collect(),
             scales: self.scales.clone(),
+            dims: self.parts.iter().map(|p| p.image.dim).collect(),
         })
     }
 }
@@ -292,6 +333,8 @@ impl CostModel for FusedCost<'_> {
 struct FusedRows<'a> {
     parts: Vec<Box<dyn RowBounds + 'a>>,
     scales: Vec<f64>,
+    /// The pairs' dimensions.
+    dims: Vec<usize>,
 }
 
 impl RowBounds for FusedRows<'_> {
@@ -311,7 +354,11 @@ impl RowBounds for FusedRows<'_> {
                 *o += x.max(0.0) * w;
             }
         }
-        let shrink = 1.0 - 1e-6 * self.parts.len() as f32;
+        // (And the `f32` sums of the Euclidean terms ([`simd::fused_sq`]):
+        // each loses under `(dim + 2) · 2⁻²⁴` of the squared distance, so
+        // at most half that of a distance.)
+        let dim = self.dims.iter().max().copied().unwrap_or(0) as f32;
+        let shrink = 1.0 - 1e-6 * self.parts.len() as f32 - (dim + 2.0) * f32::EPSILON;
         for o in out.iter_mut() {
             *o *= shrink;
         }

@@ -444,7 +444,6 @@ fn gather_block<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f64;
 #[target_feature(enable = "avx2")]
 fn gather_quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
     use std::arch::x86_64::{
-        _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
         _mm256_add_pd, _mm256_cvtps_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd,
         _mm256_sub_pd,
     };
@@ -453,18 +452,7 @@ fn gather_quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
     // (`-0.0`, the start of `Sum`.)
     let mut acc = _mm256_set1_pd(-0.0);
     for d in (0..dim).step_by(4) {
-        // SAFETY: each row holds `dim` values (asserted) and `d + 4 ≤ dim`.
-        let [a, b, c, e] = rows.map(|r| unsafe { _mm_loadu_ps(r.as_ptr().add(d)) });
-        let (ab_lo, ab_hi) = (_mm_unpacklo_ps(a, b), _mm_unpackhi_ps(a, b));
-        let (ce_lo, ce_hi) = (_mm_unpacklo_ps(c, e), _mm_unpackhi_ps(c, e));
-        // Dimension d + k of the four rows.
-        let dims = [
-            _mm_movelh_ps(ab_lo, ce_lo),
-            _mm_movehl_ps(ce_lo, ab_lo),
-            _mm_movelh_ps(ab_hi, ce_hi),
-            _mm_movehl_ps(ce_hi, ab_hi),
-        ];
-        for (k, y) in dims.into_iter().enumerate() {
+        for (k, y) in quad_dims(&rows, d).into_iter().enumerate() {
             let u = _mm256_sub_pd(_mm256_set1_pd(f64::from(x[d + k])), _mm256_cvtps_pd(y));
             acc = _mm256_add_pd(acc, _mm256_mul_pd(u, u));
         }
@@ -473,6 +461,66 @@ fn gather_quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
     // SAFETY: `out` holds four values.
     unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
     out
+}
+
+/// Dimensions `d..d + 4` of four rows, transposed: item `k` holds
+/// dimension `d + k` of each row. Each row must hold `d + 4` values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn quad_dims(rows: &[&[f32]; 4], d: usize) -> [std::arch::x86_64::__m128; 4] {
+    use std::arch::x86_64::{
+        _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
+    };
+    assert!(rows.iter().all(|r| r.len() >= d + 4));
+    // SAFETY: each row holds `d + 4` values (asserted).
+    let [a, b, c, e] = rows.map(|r| unsafe { _mm_loadu_ps(r.as_ptr().add(d)) });
+    let (ab_lo, ab_hi) = (_mm_unpacklo_ps(a, b), _mm_unpackhi_ps(a, b));
+    let (ce_lo, ce_hi) = (_mm_unpacklo_ps(c, e), _mm_unpackhi_ps(c, e));
+    [
+        _mm_movelh_ps(ab_lo, ce_lo),
+        _mm_movehl_ps(ce_lo, ab_lo),
+        _mm_movelh_ps(ab_hi, ce_hi),
+        _mm_movehl_ps(ce_hi, ab_hi),
+    ]
+}
+
+/// [`gather_quad`] in `f32` ([`fused_sq`]'s sums).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gather_quad32(x: &[f32], rows: [&[f32]; 4]) -> [f32; 4] {
+    use std::arch::x86_64::{
+        _mm_add_ps, _mm_mul_ps, _mm_set1_ps, _mm_setzero_ps, _mm_storeu_ps, _mm_sub_ps,
+    };
+    let dim = x.len();
+    assert!(dim.is_multiple_of(4) && rows.iter().all(|r| r.len() == dim));
+    let mut acc = _mm_setzero_ps();
+    for d in (0..dim).step_by(4) {
+        for (k, y) in quad_dims(&rows, d).into_iter().enumerate() {
+            let u = _mm_sub_ps(_mm_set1_ps(x[d + k]), y);
+            acc = _mm_add_ps(acc, _mm_mul_ps(u, u));
+        }
+    }
+    let mut out = [0.0; 4];
+    // SAFETY: `out` holds four values.
+    unsafe { _mm_storeu_ps(out.as_mut_ptr(), acc) };
+    out
+}
+
+/// The squared distance of one fused Euclidean pair
+/// ([`super::cost::FusedCost`]): `Σ_d (x_d − y_d)²` in `f32`, from `+0`
+/// in dimension order, each difference, square and sum rounded to `f32`
+/// (no fused multiply-add, so that every copy of every kernel gives these
+/// bits). The fused localiser is yah's own, so its arithmetic is defined
+/// here: `f32` lanes are twice as many per instruction as the authors'
+/// `f64` sums and need no conversion, and 16 dimensions lose about 10⁻⁶
+/// of a distance.
+pub fn fused_sq(x: &[f32], y: &[f32]) -> f32 {
+    let mut a = 0f32;
+    for (&p, &q) in x.iter().zip(y) {
+        let u = p - q;
+        a += u * u;
+    }
+    a
 }
 
 /// One descriptor pair of a fused Euclidean cost
@@ -491,17 +539,18 @@ pub struct FusedPart<'a> {
 }
 
 /// `Σ_k d_k · w_k` over `parts` against every map row (`out` as long as the
-/// map has rows), `d_k` as [`euclid_exact_cols`]: bit for bit the first
-/// term, then each further one added in order, as the fused cost sums its
-/// single costs. One pass, so no part's row is stored and read again.
+/// map has rows), `d_k` the `f32` root of [`fused_sq`] widened to `f64`:
+/// bit for bit the first term, then each further one added in order, as
+/// the fused cost sums its single costs. One pass, so no part's row is
+/// stored and read again.
 pub fn fused_euclid_exact_cols(parts: &[FusedPart<'_>], out: &mut [f64]) {
     fused_exact(parts, out);
 }
 
-dispatch!(fused_exact, fused_exact_avx2, fused_exact_body, (parts: &[FusedPart<'_>], out: &mut [f64]));
+dispatch!(fused_exact, fused_exact_avx2, fused_exact_body::<AVX2>, (parts: &[FusedPart<'_>], out: &mut [f64]));
 
 #[inline(always)]
-fn fused_exact_body(parts: &[FusedPart<'_>], out: &mut [f64]) {
+fn fused_exact_body<const AVX2: bool>(parts: &[FusedPart<'_>], out: &mut [f64]) {
     let Some((first, rest)) = parts.split_first() else {
         out.fill(std::iter::empty::<f64>().sum());
         return;
@@ -509,23 +558,76 @@ fn fused_exact_body(parts: &[FusedPart<'_>], out: &mut [f64]) {
     let rows = out.len();
     let full = rows / EXACT_ROWS * EXACT_ROWS;
     for (b, o) in out[..full].chunks_exact_mut(EXACT_ROWS).enumerate() {
-        let acc = col_block(first.x, first.map, rows, b);
+        let acc = col_block32::<AVX2>(first.x, first.map, rows, b);
         for (o, a) in o.iter_mut().zip(acc) {
-            *o = a.sqrt() * first.weight;
+            *o = f64::from(a.sqrt()) * first.weight;
         }
         for p in rest {
-            let acc = col_block(p.x, p.map, rows, b);
+            let acc = col_block32::<AVX2>(p.x, p.map, rows, b);
             for (o, a) in o.iter_mut().zip(acc) {
-                *o += a.sqrt() * p.weight;
+                *o += f64::from(a.sqrt()) * p.weight;
             }
         }
     }
+    let col_sum = |p: &FusedPart<'_>, j: usize| {
+        let mut a = 0f32;
+        for (col, &xd) in p.map[..p.x.len() * rows].chunks_exact(rows).zip(p.x) {
+            let u = xd - col[j];
+            a += u * u;
+        }
+        f64::from(a.sqrt())
+    };
     for (j, o) in out.iter_mut().enumerate().skip(full) {
-        *o = col_sum(first.x, first.map, rows, j).sqrt() * first.weight;
+        *o = col_sum(first, j) * first.weight;
         for p in rest {
-            *o += col_sum(p.x, p.map, rows, j).sqrt() * p.weight;
+            *o += col_sum(p, j) * p.weight;
         }
     }
+}
+
+/// [`fused_sq`] of `x` against the [`EXACT_ROWS`] rows of block `b` of
+/// `cols` (`x.len() × rows`), in vector registers in the AVX2 copy (the
+/// compiler split the plain loop into narrower vectors).
+#[inline(always)]
+fn col_block32<const AVX2: bool>(
+    x: &[f32],
+    cols: &[f32],
+    rows: usize,
+    b: usize,
+) -> [f32; EXACT_ROWS] {
+    let mut acc = [0f32; EXACT_ROWS];
+    let base = b * EXACT_ROWS;
+    assert!(x.len() * rows <= cols.len() && base + EXACT_ROWS <= rows);
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        use std::arch::x86_64::{
+            _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
+            _mm256_storeu_ps, _mm256_sub_ps,
+        };
+        // SAFETY: this copy runs only where the CPU has AVX2; each load
+        // reads `cols[d·rows + base + 8k ..][..8]`, within bounds (asserted).
+        unsafe {
+            let mut a = [_mm256_setzero_ps(); EXACT_ROWS / 8];
+            for (d, &xd) in x.iter().enumerate() {
+                let (xv, col) = (_mm256_set1_ps(xd), cols.as_ptr().add(d * rows + base));
+                for (k, a) in a.iter_mut().enumerate() {
+                    let u = _mm256_sub_ps(xv, _mm256_loadu_ps(col.add(8 * k)));
+                    *a = _mm256_add_ps(*a, _mm256_mul_ps(u, u));
+                }
+            }
+            for (k, a) in a.iter().enumerate() {
+                _mm256_storeu_ps(acc.as_mut_ptr().add(8 * k), *a);
+            }
+        }
+        return acc;
+    }
+    for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
+        for (a, &y) in acc.iter_mut().zip(&col[base..base + EXACT_ROWS]) {
+            let u = xd - y;
+            *a += u * u;
+        }
+    }
+    acc
 }
 
 /// [`fused_euclid_exact_cols`] at the map rows `locs` only (each part's
@@ -545,24 +647,20 @@ fn fused_gather_body<const AVX2: bool>(parts: &[FusedPart<'_>], locs: &[u32], ou
     let mut ls = locs.chunks_exact(GATHER_ROWS);
     let mut os = out.chunks_exact_mut(GATHER_ROWS);
     for (l, o) in (&mut ls).zip(&mut os) {
-        let acc = gather_block::<AVX2>(first.x, first.map, l);
+        let acc = gather_block32::<AVX2>(first.x, first.map, l);
         for (o, a) in o.iter_mut().zip(acc) {
-            *o = a.sqrt() * first.weight;
+            *o = f64::from(a.sqrt()) * first.weight;
         }
         for p in rest {
-            let acc = gather_block::<AVX2>(p.x, p.map, l);
+            let acc = gather_block32::<AVX2>(p.x, p.map, l);
             for (o, a) in o.iter_mut().zip(acc) {
-                *o += a.sqrt() * p.weight;
+                *o += f64::from(a.sqrt()) * p.weight;
             }
         }
     }
     let cost = |p: &FusedPart<'_>, v: u32| {
         let dim = p.x.len();
-        step_cost(
-            Metric::Euclidean,
-            p.x,
-            &p.map[v as usize * dim..(v as usize + 1) * dim],
-        )
+        f64::from(fused_sq(p.x, &p.map[v as usize * dim..(v as usize + 1) * dim]).sqrt())
     };
     for (o, &v) in os.into_remainder().iter_mut().zip(ls.remainder()) {
         *o = cost(first, v) * first.weight;
@@ -570,6 +668,29 @@ fn fused_gather_body<const AVX2: bool>(parts: &[FusedPart<'_>], locs: &[u32], ou
             *o += cost(p, v) * p.weight;
         }
     }
+}
+
+/// [`fused_sq`] of `x` against the [`GATHER_ROWS`] map rows `locs` (`map`
+/// row-major); four rows at a time with vector instructions in the AVX2
+/// copy where the dimension allows ([`gather_quad32`]).
+#[inline(always)]
+fn gather_block32<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f32; GATHER_ROWS] {
+    let dim = x.len();
+    let rows: [&[f32]; GATHER_ROWS] =
+        std::array::from_fn(|j| &map[locs[j] as usize * dim..(locs[j] as usize + 1) * dim]);
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 && dim.is_multiple_of(4) {
+        // SAFETY: `AVX2` is set only in the copies of the kernels that run
+        // where the CPU has AVX2 (`dispatch!`).
+        let (lo, hi) = unsafe {
+            (
+                gather_quad32(x, [rows[0], rows[1], rows[2], rows[3]]),
+                gather_quad32(x, [rows[4], rows[5], rows[6], rows[7]]),
+            )
+        };
+        return std::array::from_fn(|j| if j < 4 { lo[j] } else { hi[j - 4] });
+    }
+    rows.map(|r| fused_sq(x, r))
 }
 
 /// Exact Hamming costs (differing values, as [`super::golden::step_cost`])
@@ -690,8 +811,9 @@ fn col_sum<X: Copy + Into<f64>, C: Copy + Into<f64>>(
 #[cfg(test)]
 mod exact_tests {
     use super::{
-        EuclidRows, euclid_exact_cols, euclid_exact_gather, euclid_exact_row, hamming_exact_cols,
-        map_columns, sq_dist_cols,
+        EuclidRows, FusedPart, euclid_exact_cols, euclid_exact_gather, euclid_exact_row,
+        fused_euclid_exact_cols, fused_euclid_exact_gather, fused_exact_body, fused_gather_body,
+        fused_sq, hamming_exact_cols, map_columns, sq_dist_cols,
     };
     use crate::localise::golden::{Descriptors, Metric, step_cost};
     use crate::localise::search::RowBounds;
@@ -709,6 +831,48 @@ mod exact_tests {
     }
 
     proptest! {
+        /// The fused kernels, whole rows and gathered, in their portable
+        /// copies and in those this CPU runs, sum two weighed parts as the
+        /// fused cost does from [`fused_sq`], bit for bit, across block
+        /// ends and at dimensions that are not multiples of four.
+        #[test]
+        fn fused_kernels_are_the_single_sums(
+            dim in 1usize..20,
+            n in 0usize..80,
+            seed in any::<u64>(),
+        ) {
+            let mut next = values(seed);
+            let map: Vec<f32> = (0..n * dim).map(|_| next()).collect();
+            let (x, x2): (Vec<f32>, Vec<f32>) = ((0..dim).map(|_| next()).collect(), (0..dim).map(|_| next()).collect());
+            let row = |v: usize| &map[v * dim..(v + 1) * dim];
+            let want = |v: usize| {
+                let d = |x: &[f32]| f64::from(fused_sq(x, row(v)).sqrt());
+                d(&x) * 0.7 + d(&x2) * 1.3
+            };
+            let cols = map_columns(&map, dim);
+            fn parts<'a>(x: &'a [f32], x2: &'a [f32], map: &'a [f32]) -> [FusedPart<'a>; 2] {
+                [
+                    FusedPart { x, map, weight: 0.7 },
+                    FusedPart { x: x2, map, weight: 1.3 },
+                ]
+            }
+            let (mut fast, mut plain) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            fused_euclid_exact_cols(&parts(&x, &x2, &cols), &mut fast);
+            fused_exact_body::<false>(&parts(&x, &x2, &cols), &mut plain);
+            for v in 0..n {
+                prop_assert_eq!(fast[v].to_bits(), want(v).to_bits(), "row {}", v);
+                prop_assert_eq!(plain[v].to_bits(), want(v).to_bits(), "portable row {}", v);
+            }
+            let locs: Vec<u32> = (0..2 * n as u32).map(|k| (k * 7) % n.max(1) as u32).take(2 * n).collect();
+            let (mut fast, mut plain) = (vec![f64::NAN; locs.len()], vec![f64::NAN; locs.len()]);
+            fused_euclid_exact_gather(&parts(&x, &x2, &map), &locs, &mut fast);
+            fused_gather_body::<false>(&parts(&x, &x2, &map), &locs, &mut plain);
+            for (k, &v) in locs.iter().enumerate() {
+                prop_assert_eq!(fast[k].to_bits(), want(v as usize).to_bits(), "gathered {}", v);
+                prop_assert_eq!(plain[k].to_bits(), want(v as usize).to_bits(), "portable gathered {}", v);
+            }
+        }
+
         /// Several bound rows at once, by blocks of positions, are bit for
         /// bit the rows one at a time, across block ends, and are lower
         /// bounds of the exact costs.
