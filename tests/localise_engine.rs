@@ -488,11 +488,13 @@ fn ar_calibration_recovers_the_var_model() {
     let (p, q, s) = (c[0] + tr, c[1], c[3] + tr);
     let det = p * s - q * q;
     let want = 0.5 * (s * e[0] * e[0] - 2.0 * q * e[0] * e[1] + p * e[1] * e[1]) / det;
+    // (The costs are summed in `f32` from descriptors transformed into
+    // `f32`: within about 10⁻⁶ of the sums' terms.)
     let got = var.edge_cost(1, 10, 11, 10, 11);
-    assert!((got - want).abs() < 1e-9 * want.max(1.0), "{got} vs {want}");
-    // The prepared rows (sixteen edges at a time, a part block at the end)
-    // give the same bits.
-    for edges in [11u32, 16, 37] {
+    assert!((got - want).abs() < 1e-5 * want.max(1.0), "{got} vs {want}");
+    // The prepared rows (32 edges at a time, a part block at the end) give
+    // the same bits.
+    for edges in [11u32, 32, 37, 70] {
         let from: Vec<u32> = (0..edges).map(|e| (e * 37) % 500).collect();
         let to: Vec<u32> = (0..edges).map(|e| (e * 91 + 7) % 500).collect();
         let rows = var.edge_rows(&from, &to);

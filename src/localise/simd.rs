@@ -468,12 +468,19 @@ fn gather_quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn quad_dims(rows: &[&[f32]; 4], d: usize) -> [std::arch::x86_64::__m128; 4] {
-    use std::arch::x86_64::{
-        _mm_loadu_ps, _mm_movehl_ps, _mm_movelh_ps, _mm_unpackhi_ps, _mm_unpacklo_ps,
-    };
+    use std::arch::x86_64::_mm_loadu_ps;
     assert!(rows.iter().all(|r| r.len() >= d + 4));
     // SAFETY: each row holds `d + 4` values (asserted).
-    let [a, b, c, e] = rows.map(|r| unsafe { _mm_loadu_ps(r.as_ptr().add(d)) });
+    transpose4(rows.map(|r| unsafe { _mm_loadu_ps(r.as_ptr().add(d)) }))
+}
+
+/// The 4 × 4 transpose of four vectors: item `k` holds lane `k` of each.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(crate) fn transpose4(
+    [a, b, c, e]: [std::arch::x86_64::__m128; 4],
+) -> [std::arch::x86_64::__m128; 4] {
+    use std::arch::x86_64::{_mm_movehl_ps, _mm_movelh_ps, _mm_unpackhi_ps, _mm_unpacklo_ps};
     let (ab_lo, ab_hi) = (_mm_unpacklo_ps(a, b), _mm_unpackhi_ps(a, b));
     let (ce_lo, ce_hi) = (_mm_unpacklo_ps(c, e), _mm_unpackhi_ps(c, e));
     [
@@ -630,6 +637,34 @@ fn col_block32<const AVX2: bool>(
     acc
 }
 
+/// [`fused_sq`] of `x` against every column of `cols` (`x.len() ×
+/// out.len()`, dimension-major), widened into `out`: the VAR localiser's
+/// first step ([`super::var::VarCost`]).
+pub fn sq_dist32_cols(x: &[f32], cols: &[f32], out: &mut [f64]) {
+    sq_dist32(x, cols, out);
+}
+
+dispatch!(sq_dist32, sq_dist32_avx2, sq_dist32_body::<AVX2>, (x: &[f32], cols: &[f32], out: &mut [f64]));
+
+#[inline(always)]
+fn sq_dist32_body<const AVX2: bool>(x: &[f32], cols: &[f32], out: &mut [f64]) {
+    let rows = out.len();
+    let full = rows / EXACT_ROWS * EXACT_ROWS;
+    for (b, o) in out[..full].chunks_exact_mut(EXACT_ROWS).enumerate() {
+        for (o, a) in o.iter_mut().zip(col_block32::<AVX2>(x, cols, rows, b)) {
+            *o = f64::from(a);
+        }
+    }
+    for (j, o) in out.iter_mut().enumerate().skip(full) {
+        let mut a = 0f32;
+        for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
+            let u = xd - col[j];
+            a += u * u;
+        }
+        *o = f64::from(a);
+    }
+}
+
 /// [`fused_euclid_exact_cols`] at the map rows `locs` only (each part's
 /// `map` row-major), into `out` (as long as `locs`).
 pub fn fused_euclid_exact_gather(parts: &[FusedPart<'_>], locs: &[u32], out: &mut [f64]) {
@@ -724,21 +759,6 @@ fn euclid_exact_body(x: &[f32], cols: &[f32], out: &mut [f64]) {
     lane_sums::<f32, f32, true>(x, cols, out);
 }
 
-/// Squared Euclidean distances of one `f64` vector `x` against columns
-/// (dimension-major, `x.len() × out.len()`), each summed as
-/// `Σ (x_d − y_d)²` from `−0.0` in dimension order (the bits of an
-/// iterator's `sum`).
-pub fn sq_dist_cols(x: &[f64], cols: &[f64], out: &mut [f64]) {
-    sq_dist(x, cols, out);
-}
-
-dispatch!(sq_dist, sq_dist_avx2, sq_dist_body, (x: &[f64], cols: &[f64], out: &mut [f64]));
-
-#[inline(always)]
-fn sq_dist_body(x: &[f64], cols: &[f64], out: &mut [f64]) {
-    lane_sums::<f64, f64, false>(x, cols, out);
-}
-
 /// Per row `r`, `Σ_d (x_d − cols[d][r])²` in `f64` (its root if `ROOT`),
 /// each lane summing in dimension order from `−0.0`; 32 rows at a time, so
 /// the additions of different rows overlap.
@@ -813,7 +833,7 @@ mod exact_tests {
     use super::{
         EuclidRows, FusedPart, euclid_exact_cols, euclid_exact_gather, euclid_exact_row,
         fused_euclid_exact_cols, fused_euclid_exact_gather, fused_exact_body, fused_gather_body,
-        fused_sq, hamming_exact_cols, map_columns, sq_dist_cols,
+        fused_sq, hamming_exact_cols, lane_sums, map_columns, sq_dist32_body, sq_dist32_cols,
     };
     use crate::localise::golden::{Descriptors, Metric, step_cost};
     use crate::localise::search::RowBounds;
@@ -834,7 +854,8 @@ mod exact_tests {
         /// The fused kernels, whole rows and gathered, in their portable
         /// copies and in those this CPU runs, sum two weighed parts as the
         /// fused cost does from [`fused_sq`], bit for bit, across block
-        /// ends and at dimensions that are not multiples of four.
+        /// ends and at dimensions that are not multiples of four; and the
+        /// squared rows are [`fused_sq`] itself.
         #[test]
         fn fused_kernels_are_the_single_sums(
             dim in 1usize..20,
@@ -862,6 +883,14 @@ mod exact_tests {
             for v in 0..n {
                 prop_assert_eq!(fast[v].to_bits(), want(v).to_bits(), "row {}", v);
                 prop_assert_eq!(plain[v].to_bits(), want(v).to_bits(), "portable row {}", v);
+            }
+            // The squared sums alone (the VAR localiser's first step).
+            sq_dist32_cols(&x, &cols, &mut fast);
+            sq_dist32_body::<false>(&x, &cols, &mut plain);
+            for v in 0..n {
+                let want = f64::from(fused_sq(&x, row(v)));
+                prop_assert_eq!(fast[v].to_bits(), want.to_bits(), "squared row {}", v);
+                prop_assert_eq!(plain[v].to_bits(), want.to_bits(), "portable squared row {}", v);
             }
             let locs: Vec<u32> = (0..2 * n as u32).map(|k| (k * 7) % n.max(1) as u32).take(2 * n).collect();
             let (mut fast, mut plain) = (vec![f64::NAN; locs.len()], vec![f64::NAN; locs.len()]);
@@ -971,7 +1000,7 @@ mod exact_tests {
                 .collect();
             let mut out = vec![f64::NAN; rows];
             let cols: Vec<f64> = map_columns(&map, dim).into_iter().map(f64::from).collect();
-            sq_dist_cols(&x, &cols, &mut out);
+            lane_sums::<f64, f64, false>(&x, &cols, &mut out);
             for (r, &o) in out.iter().enumerate() {
                 let want: f64 = x
                     .iter()

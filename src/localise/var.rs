@@ -34,6 +34,12 @@
 //! is a difference of descriptors transformed once up front. Its map side
 //! depends on the edge `u → v` alone, so the bounded engine's rows of every
 //! edge's cost ([`VarEdgeRows`]) compute it once per edge.
+//!
+//! The transformed descriptors are stored in `f32` and the costs summed in
+//! `f32` (each difference, square and sum rounded, in dimension order, as
+//! [`simd::fused_sq`]), then widened: this localiser is yah's own, so its
+//! arithmetic is ours to fix, and `f32` kernels do about twice the work
+//! per instruction of `f64` ones. The model itself is estimated in `f64`.
 
 use super::golden::FeaturePair;
 use super::search::{CostModel, EdgeRows, RowBounds};
@@ -48,17 +54,17 @@ pub struct VarCost {
     /// Joint dimension `D`.
     dim: usize,
     /// `V q` and `V m` (rows of `D`), `Σ_r⁻¹ = VᵀV`: the first step.
-    q_first: Vec<f64>,
-    m_first: Vec<f64>,
-    /// `m_first` as columns ([`simd::sq_dist_cols`]): the tree engine's
+    q_first: Vec<f32>,
+    m_first: Vec<f32>,
+    /// `m_first` as columns ([`simd::sq_dist32_cols`]): the tree engine's
     /// first step scores every location.
-    first_cols: Vec<f64>,
+    first_cols: Vec<f32>,
     /// `W q` and `W m`, `Σ_e⁻¹ = WᵀW`: the current step of an innovation.
-    q_now: Vec<f64>,
-    m_now: Vec<f64>,
+    q_now: Vec<f32>,
+    m_now: Vec<f32>,
     /// `W A q` and `W A m`: the previous step's prediction.
-    q_prev: Vec<f64>,
-    m_prev: Vec<f64>,
+    q_prev: Vec<f32>,
+    m_prev: Vec<f32>,
     /// The estimated transition matrix `A` (`D × D`, row-major).
     pub transition: Vec<f64>,
     /// The estimated innovation covariance `Σ_e` (`D × D`, row-major,
@@ -174,6 +180,11 @@ fn transform(m: &[f64], x: &[f64], d: usize) -> Vec<f64> {
     out
 }
 
+/// [`transform`] rounded to `f32`, the costs' arithmetic.
+fn transform32(m: &[f64], x: &[f64], d: usize) -> Vec<f32> {
+    transform(m, x, d).into_iter().map(|v| v as f32).collect()
+}
+
 impl VarCost {
     /// Estimates the model of `parts` (Euclidean descriptor pairs of one
     /// area) from `matches`: per route, the (query location, map location)
@@ -261,16 +272,16 @@ impl VarCost {
             .collect();
         let v: Vec<f64> = whitening(cov_r, d).iter().map(|x| x * half).collect();
         let wa = matmul(&w, &a, d);
-        let m_first = transform(&v, &map, d);
+        let m_first = transform32(&v, &map, d);
         VarCost {
             dim: d,
-            q_first: transform(&v, &img, d),
+            q_first: transform32(&v, &img, d),
             first_cols: columns(&m_first, d),
             m_first,
-            q_now: transform(&w, &img, d),
-            m_now: transform(&w, &map, d),
-            q_prev: transform(&wa, &img, d),
-            m_prev: transform(&wa, &map, d),
+            q_now: transform32(&w, &img, d),
+            m_now: transform32(&w, &map, d),
+            q_prev: transform32(&wa, &img, d),
+            m_prev: transform32(&wa, &map, d),
             transition: a,
             innovation_cov: cov_e,
         }
@@ -283,13 +294,13 @@ impl VarCost {
         (0..d).map(|i| self.transition[i * d + i]).sum::<f64>() / d.max(1) as f64
     }
 
-    fn row(x: &[f64], i: u32, d: usize) -> &[f64] {
+    fn row(x: &[f32], i: u32, d: usize) -> &[f32] {
         &x[i as usize * d..(i as usize + 1) * d]
     }
 }
 
 /// Rows of `d` values as columns, dimension-major.
-fn columns(rows: &[f64], d: usize) -> Vec<f64> {
+fn columns(rows: &[f32], d: usize) -> Vec<f32> {
     let n = rows.len().checked_div(d).unwrap_or(0);
     let mut cols = vec![0.0; d * n];
     for (r, row) in rows.chunks_exact(d.max(1)).take(n).enumerate() {
@@ -307,7 +318,7 @@ impl CostModel for VarCost {
             Self::row(&self.q_first, q, d),
             Self::row(&self.m_first, v, d),
         );
-        a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+        f64::from(simd::fused_sq(a, b))
     }
 
     /// The first step's costs of every location at once, vectorised and
@@ -318,7 +329,7 @@ impl CostModel for VarCost {
         // (No clearing first: the kernel writes every value.)
         out.resize(rows, 0.0);
         let x = Self::row(&self.q_first, q, self.dim);
-        simd::sq_dist_cols(x, &self.first_cols, out);
+        simd::sq_dist32_cols(x, &self.first_cols, out);
         debug_assert_eq!(out.len(), n);
     }
 
@@ -333,14 +344,14 @@ impl CostModel for VarCost {
             Self::row(&self.q_prev, q_prev, d),
         );
         let (mn, mp) = (Self::row(&self.m_now, v, d), Self::row(&self.m_prev, u, d));
-        let mut s = 0.0;
+        let mut s = 0f32;
         for k in 0..d {
             // The query's change less the map's: each difference depends
             // on one side only, so [`VarEdgeRows`] precomputes the map's.
             let e = (qn[k] - qp[k]) - (mn[k] - mp[k]);
             s += e * e;
         }
-        s
+        f64::from(s)
     }
 
     /// The listed edges' costs together, each summed in
@@ -371,11 +382,10 @@ impl CostModel for VarCost {
     }
 }
 
-/// Vectors (`f64`) stored in `f32`, dimension-major, with their squared
-/// norms: the map side of [`simd::euclid`]'s bounds of squared distances.
-/// Rounding both sides from `f64` to `f32` moves a squared distance by at
-/// most about `2.4·10⁻⁷ (|x|² + |y|²)`, well inside that bound's margin of
-/// `10⁻⁵` of the sum, so the bounds hold for the exact `f64` costs.
+/// Vectors, dimension-major, with their squared norms: the map side of
+/// [`simd::euclid`]'s bounds of squared distances. Those bound the real
+/// distance of the `f32` vectors; the costs' `f32` sums lose less than
+/// `(D + 2)·2⁻²⁴` of it, so the bounds shrink by twice that.
 struct Columns32 {
     n: usize,
     tmap: Vec<f32>,
@@ -384,7 +394,7 @@ struct Columns32 {
 
 impl Columns32 {
     /// `n` vectors of dimension `d`; `vector(p, out)` writes the `p`-th.
-    fn new(d: usize, n: usize, mut vector: impl FnMut(usize, &mut [f64])) -> Self {
+    fn new(d: usize, n: usize, mut vector: impl FnMut(usize, &mut [f32])) -> Self {
         let mut tmap = vec![0f32; d * n];
         let mut norms = vec![0f32; n];
         let mut v = vec![0.0; d];
@@ -392,21 +402,25 @@ impl Columns32 {
             vector(p, &mut v);
             let mut sq = 0.0;
             for (k, &m) in v.iter().enumerate() {
-                let m32 = m as f32;
-                tmap[k * n + p] = m32;
-                sq += f64::from(m32) * f64::from(m32);
+                tmap[k * n + p] = m;
+                sq += f64::from(m) * f64::from(m);
             }
             *norm = sq as f32;
         }
         Columns32 { n, tmap, norms }
     }
 
-    /// Lower bounds of `|x − y_p|²` for every vector `y_p`, into `out`.
-    fn bounds(&self, x: impl Iterator<Item = f64>, out: &mut [f32]) {
-        let x: Vec<f32> = x.map(|a| a as f32).collect();
+    /// Lower bounds of the `f32` cost `|x − y_p|²` for every vector `y_p`,
+    /// into `out`.
+    fn bounds(&self, x: impl Iterator<Item = f32>, out: &mut [f32]) {
+        let x: Vec<f32> = x.collect();
         let nx = x.iter().map(|&a| f64::from(a) * f64::from(a)).sum::<f64>() as f32;
         let map = (&self.tmap[..], &self.norms[..]);
         simd::euclid(&x, nx, map, self.n, out, (simd::margin(x.len()), false));
+        let shrink = 1.0 - (x.len() as f32 + 2.0) * f32::EPSILON;
+        for o in out.iter_mut() {
+            *o *= shrink;
+        }
     }
 }
 
@@ -431,20 +445,20 @@ impl RowBounds for VarFirstRows<'_> {
 /// [`VarCost`]'s edge costs over a fixed edge list: the map side of each
 /// innovation, `W m_v − WA m_u`, is computed once per edge, and a step's
 /// row is then one subtraction, product and sum per edge and dimension,
-/// sixteen edges at a time (each lane summing in [`VarCost::edge_cost`]'s
+/// 32 edges at a time (each lane summing in [`VarCost::edge_cost`]'s
 /// order, so the same bits).
 struct VarEdgeRows<'a> {
     var: &'a VarCost,
     edges: usize,
     /// Per block of [`EDGE_BLOCK`] edges, dimension-major within the block
     /// (zero past the last edge).
-    map_side: Vec<f64>,
+    map_side: Vec<f32>,
     /// The map sides again, for lower bounds ([`EdgeRows::bounds`]).
     bound_side: Columns32,
 }
 
-/// Edges per block of [`VarEdgeRows`].
-const EDGE_BLOCK: usize = 16;
+/// Edges per block of [`VarEdgeRows`]: four AVX2 registers of sums.
+const EDGE_BLOCK: usize = 32;
 
 impl<'a> VarEdgeRows<'a> {
     fn new(var: &'a VarCost, from: &[u32], to: &[u32]) -> Self {
@@ -479,7 +493,7 @@ impl EdgeRows for VarEdgeRows<'_> {
             VarCost::row(&self.var.q_now, q, d),
             VarCost::row(&self.var.q_prev, q_prev, d),
         );
-        let change: Vec<f64> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
+        let change: Vec<f32> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
         var_edge_row(&change, &self.map_side, &mut out[..self.edges]);
     }
 
@@ -516,7 +530,7 @@ fn var_edge_list_body<const AVX2: bool>(
             VarCost::row(&var.q_now, q, d),
             VarCost::row(&var.q_prev, q_prev, d),
         );
-        let change: Vec<f64> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
+        let change: Vec<f32> = qn.iter().zip(qp).map(|(a, b)| a - b).collect();
         let quads = from.chunks_exact(4).zip(to.chunks_exact(4));
         for ((u, v), o) in quads.zip(out.chunks_exact_mut(4)) {
             let map = |j: usize| {
@@ -542,47 +556,39 @@ fn var_edge_list_body<const AVX2: bool>(
 /// dimensions of the four edges are loaded and transposed at a time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn var_edge_quad(change: &[f64], edges: [(&[f64], &[f64]); 4]) -> [f64; 4] {
+fn var_edge_quad(change: &[f32], edges: [(&[f32], &[f32]); 4]) -> [f64; 4] {
     use std::arch::x86_64::{
-        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd, _mm256_set1_pd,
-        _mm256_setzero_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd,
+        _mm_add_ps, _mm_loadu_ps, _mm_mul_ps, _mm_set1_ps, _mm_setzero_ps, _mm_storeu_ps,
+        _mm_sub_ps,
     };
     let d = change.len();
     assert!(d.is_multiple_of(4) && edges.iter().all(|(n, p)| n.len() == d && p.len() == d));
-    let mut acc = _mm256_setzero_pd();
+    let mut acc = _mm_setzero_ps();
     for k in (0..d).step_by(4) {
         // Each edge's map side of dimensions k..k + 4, as in `edge_cost`.
         // SAFETY: each row holds `d` values (asserted) and `k + 4 ≤ d`.
-        let [a, b, c, e] = edges.map(|(n, p)| unsafe {
-            _mm256_sub_pd(
-                _mm256_loadu_pd(n.as_ptr().add(k)),
-                _mm256_loadu_pd(p.as_ptr().add(k)),
+        let sides = edges.map(|(n, p)| unsafe {
+            _mm_sub_ps(
+                _mm_loadu_ps(n.as_ptr().add(k)),
+                _mm_loadu_ps(p.as_ptr().add(k)),
             )
         });
-        let (ab_lo, ab_hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-        let (ce_lo, ce_hi) = (_mm256_unpacklo_pd(c, e), _mm256_unpackhi_pd(c, e));
         // Dimension k + i of the four edges.
-        let dims = [
-            _mm256_permute2f128_pd::<0x20>(ab_lo, ce_lo),
-            _mm256_permute2f128_pd::<0x20>(ab_hi, ce_hi),
-            _mm256_permute2f128_pd::<0x31>(ab_lo, ce_lo),
-            _mm256_permute2f128_pd::<0x31>(ab_hi, ce_hi),
-        ];
-        for (i, m) in dims.into_iter().enumerate() {
-            let u = _mm256_sub_pd(_mm256_set1_pd(change[k + i]), m);
-            acc = _mm256_add_pd(acc, _mm256_mul_pd(u, u));
+        for (i, m) in simd::transpose4(sides).into_iter().enumerate() {
+            let u = _mm_sub_ps(_mm_set1_ps(change[k + i]), m);
+            acc = _mm_add_ps(acc, _mm_mul_ps(u, u));
         }
     }
-    let mut out = [0.0; 4];
+    let mut out = [0f32; 4];
     // SAFETY: `out` holds four values.
-    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
-    out
+    unsafe { _mm_storeu_ps(out.as_mut_ptr(), acc) };
+    out.map(f64::from)
 }
 
-dispatch!(var_edge_row, var_edge_row_avx2, var_edge_row_body, (change: &[f64], map_side: &[f64], out: &mut [f64]));
+dispatch!(var_edge_row, var_edge_row_avx2, var_edge_row_body, (change: &[f32], map_side: &[f32], out: &mut [f64]));
 
 #[inline(always)]
-fn var_edge_row_body(change: &[f64], map_side: &[f64], out: &mut [f64]) {
+fn var_edge_row_body(change: &[f32], map_side: &[f32], out: &mut [f64]) {
     let d = change.len();
     let mut blocks = map_side.chunks_exact(d * EDGE_BLOCK);
     // Whole blocks apart from the last part: a copy of a fixed size is a
@@ -602,15 +608,15 @@ fn var_edge_row_body(change: &[f64], map_side: &[f64], out: &mut [f64]) {
 
 /// One block's sums of [`var_edge_row`].
 #[inline(always)]
-fn block_sums(change: &[f64], blk: &[f64]) -> [f64; EDGE_BLOCK] {
-    let mut acc = [0.0f64; EDGE_BLOCK];
+fn block_sums(change: &[f32], blk: &[f32]) -> [f64; EDGE_BLOCK] {
+    let mut acc = [0f32; EDGE_BLOCK];
     for (col, &c) in blk.chunks_exact(EDGE_BLOCK).zip(change) {
         for j in 0..EDGE_BLOCK {
             let e = c - col[j];
             acc[j] += e * e;
         }
     }
-    acc
+    acc.map(f64::from)
 }
 
 #[cfg(test)]
