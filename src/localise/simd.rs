@@ -392,7 +392,7 @@ fn euclid_gather_body<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32], ou
     let mut ls = locs.chunks_exact(GATHER_ROWS);
     let mut os = out.chunks_exact_mut(GATHER_ROWS);
     for (l, o) in (&mut ls).zip(&mut os) {
-        for (o, a) in o.iter_mut().zip(gather_block::<AVX2>(x, map, l)) {
+        for (o, a) in o.iter_mut().zip(gather_block::<f64, AVX2>(x, map, l)) {
             *o = a.sqrt();
         }
     }
@@ -401,12 +401,65 @@ fn euclid_gather_body<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32], ou
     }
 }
 
-/// The squared distances from `x` to the [`GATHER_ROWS`] map rows `locs`
-/// (`map` row-major), each summed in [`super::golden::step_cost`]'s order.
-/// In the AVX2 copy of a kernel (`AVX2`), four rows at a time with vector
-/// instructions where the dimension allows ([`gather_quad`]).
+/// How the gathering kernels sum a block of map rows against `x`: in
+/// `f64`, in [`super::golden::step_cost`]'s order (the authors' costs), or
+/// as [`fused_sq`] in `f32` (yah's own localisers).
+trait GatherSum: Copy {
+    /// Four rows' sums with vector instructions (`x.len()` a multiple of
+    /// four). Safety: the CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn quad(x: &[f32], rows: [&[f32]; 4]) -> [Self; 4];
+
+    /// The block's sums without vector instructions.
+    fn plain(x: &[f32], rows: &[&[f32]; GATHER_ROWS]) -> [Self; GATHER_ROWS];
+}
+
+impl GatherSum for f64 {
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn quad(x: &[f32], rows: [&[f32]; 4]) -> [f64; 4] {
+        // SAFETY: the caller checked that the CPU has AVX2.
+        unsafe { gather_quad(x, rows) }
+    }
+
+    #[inline(always)]
+    fn plain(x: &[f32], rows: &[&[f32]; GATHER_ROWS]) -> [f64; GATHER_ROWS] {
+        // (`-0.0`, the start of `Sum`, so that even an empty sum is the same.)
+        let mut acc = [-0.0f64; GATHER_ROWS];
+        for (d, &a) in x.iter().enumerate() {
+            let a = f64::from(a);
+            for j in 0..GATHER_ROWS {
+                let t = a - f64::from(rows[j][d]);
+                acc[j] += t * t;
+            }
+        }
+        acc
+    }
+}
+
+impl GatherSum for f32 {
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn quad(x: &[f32], rows: [&[f32]; 4]) -> [f32; 4] {
+        // SAFETY: the caller checked that the CPU has AVX2.
+        unsafe { gather_quad32(x, rows) }
+    }
+
+    #[inline(always)]
+    fn plain(x: &[f32], rows: &[&[f32]; GATHER_ROWS]) -> [f32; GATHER_ROWS] {
+        rows.map(|r| fused_sq(x, r))
+    }
+}
+
+/// The sums ([`GatherSum`]) of `x` against the [`GATHER_ROWS`] map rows
+/// `locs` (`map` row-major). In the AVX2 copy of a kernel (`AVX2`), four
+/// rows at a time with vector instructions where the dimension allows.
 #[inline(always)]
-fn gather_block<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f64; GATHER_ROWS] {
+fn gather_block<T: GatherSum, const AVX2: bool>(
+    x: &[f32],
+    map: &[f32],
+    locs: &[u32],
+) -> [T; GATHER_ROWS] {
     let dim = x.len();
     let rows: [&[f32]; GATHER_ROWS] =
         std::array::from_fn(|j| &map[locs[j] as usize * dim..(locs[j] as usize + 1) * dim]);
@@ -416,22 +469,13 @@ fn gather_block<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f64;
         // where the CPU has AVX2 (`dispatch!`).
         let (lo, hi) = unsafe {
             (
-                gather_quad(x, [rows[0], rows[1], rows[2], rows[3]]),
-                gather_quad(x, [rows[4], rows[5], rows[6], rows[7]]),
+                T::quad(x, [rows[0], rows[1], rows[2], rows[3]]),
+                T::quad(x, [rows[4], rows[5], rows[6], rows[7]]),
             )
         };
         return std::array::from_fn(|j| if j < 4 { lo[j] } else { hi[j - 4] });
     }
-    // (`-0.0`, the start of `Sum`, so that even an empty sum is the same.)
-    let mut acc = [-0.0f64; GATHER_ROWS];
-    for (d, &a) in x.iter().enumerate() {
-        let a = f64::from(a);
-        for j in 0..GATHER_ROWS {
-            let t = a - f64::from(rows[j][d]);
-            acc[j] += t * t;
-        }
-    }
-    acc
+    T::plain(x, &rows)
 }
 
 /// The squared distances from `x` (a multiple of four dimensions) to four
@@ -682,12 +726,12 @@ fn fused_gather_body<const AVX2: bool>(parts: &[FusedPart<'_>], locs: &[u32], ou
     let mut ls = locs.chunks_exact(GATHER_ROWS);
     let mut os = out.chunks_exact_mut(GATHER_ROWS);
     for (l, o) in (&mut ls).zip(&mut os) {
-        let acc = gather_block32::<AVX2>(first.x, first.map, l);
+        let acc = gather_block::<f32, AVX2>(first.x, first.map, l);
         for (o, a) in o.iter_mut().zip(acc) {
             *o = f64::from(a.sqrt()) * first.weight;
         }
         for p in rest {
-            let acc = gather_block32::<AVX2>(p.x, p.map, l);
+            let acc = gather_block::<f32, AVX2>(p.x, p.map, l);
             for (o, a) in o.iter_mut().zip(acc) {
                 *o += f64::from(a.sqrt()) * p.weight;
             }
@@ -703,29 +747,6 @@ fn fused_gather_body<const AVX2: bool>(parts: &[FusedPart<'_>], locs: &[u32], ou
             *o += cost(p, v) * p.weight;
         }
     }
-}
-
-/// [`fused_sq`] of `x` against the [`GATHER_ROWS`] map rows `locs` (`map`
-/// row-major); four rows at a time with vector instructions in the AVX2
-/// copy where the dimension allows ([`gather_quad32`]).
-#[inline(always)]
-fn gather_block32<const AVX2: bool>(x: &[f32], map: &[f32], locs: &[u32]) -> [f32; GATHER_ROWS] {
-    let dim = x.len();
-    let rows: [&[f32]; GATHER_ROWS] =
-        std::array::from_fn(|j| &map[locs[j] as usize * dim..(locs[j] as usize + 1) * dim]);
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 && dim.is_multiple_of(4) {
-        // SAFETY: `AVX2` is set only in the copies of the kernels that run
-        // where the CPU has AVX2 (`dispatch!`).
-        let (lo, hi) = unsafe {
-            (
-                gather_quad32(x, [rows[0], rows[1], rows[2], rows[3]]),
-                gather_quad32(x, [rows[4], rows[5], rows[6], rows[7]]),
-            )
-        };
-        return std::array::from_fn(|j| if j < 4 { lo[j] } else { hi[j - 4] });
-    }
-    rows.map(|r| fused_sq(x, r))
 }
 
 /// Exact Hamming costs (differing values, as [`super::golden::step_cost`])
