@@ -236,7 +236,7 @@ impl FusedCost<'_> {
     }
 
     /// Fuses `len` costs of every pair, each pair's written by `part(k,
-    /// buffer)`, into `out`: divided and summed in [`CostModel::cost`]'s
+    /// buffer)`, into `out`: weighed and summed in [`CostModel::cost`]'s
     /// order. The sum starts from the first term itself, which is what
     /// `Sum`'s `+0.0` or `−0.0` start gives too, since no distance is
     /// `−0.0`; a property test holds the two bit for bit.
@@ -328,7 +328,7 @@ impl CostModel for FusedCost<'_> {
     }
 }
 
-/// Row bounds of a fused cost: the parts' bounds, divided and summed in
+/// Row bounds of a fused cost: the parts' bounds, weighed and summed in
 /// `f32` with a relative margin for the roundings.
 struct FusedRows<'a> {
     parts: Vec<Box<dyn RowBounds + 'a>>,
