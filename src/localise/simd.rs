@@ -620,20 +620,25 @@ fn fused_exact_body<const AVX2: bool>(parts: &[FusedPart<'_>], out: &mut [f64]) 
             }
         }
     }
-    let col_sum = |p: &FusedPart<'_>, j: usize| {
-        let mut a = 0f32;
-        for (col, &xd) in p.map[..p.x.len() * rows].chunks_exact(rows).zip(p.x) {
-            let u = xd - col[j];
-            a += u * u;
-        }
-        f64::from(a.sqrt())
-    };
+    let col_sum = |p: &FusedPart<'_>, j: usize| f64::from(col_sum32(p.x, p.map, rows, j).sqrt());
     for (j, o) in out.iter_mut().enumerate().skip(full) {
         *o = col_sum(first, j) * first.weight;
         for p in rest {
             *o += col_sum(p, j) * p.weight;
         }
     }
+}
+
+/// [`fused_sq`] of `x` against the single row `j` of `cols` (`x.len() ×
+/// rows`): the column kernels' last rows.
+#[inline(always)]
+fn col_sum32(x: &[f32], cols: &[f32], rows: usize, j: usize) -> f32 {
+    let mut a = 0f32;
+    for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
+        let u = xd - col[j];
+        a += u * u;
+    }
+    a
 }
 
 /// [`fused_sq`] of `x` against the [`EXACT_ROWS`] rows of block `b` of
@@ -700,12 +705,7 @@ fn sq_dist32_body<const AVX2: bool>(x: &[f32], cols: &[f32], out: &mut [f64]) {
         }
     }
     for (j, o) in out.iter_mut().enumerate().skip(full) {
-        let mut a = 0f32;
-        for (col, &xd) in cols[..x.len() * rows].chunks_exact(rows).zip(x) {
-            let u = xd - col[j];
-            a += u * u;
-        }
-        *o = f64::from(a);
+        *o = f64::from(col_sum32(x, cols, rows, j));
     }
 }
 
