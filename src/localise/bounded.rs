@@ -46,11 +46,22 @@
 //!   candidates per route instead of 1 124, and 284 of the 500 routes skip
 //!   the Viterbi pass. (Not when the top candidates themselves are
 //!   recorded: then `U_i` stays, and the Viterbi covers every step.)
+//! * With exact integer costs (Hamming; [`BoundedPlan::ties`]) many
+//!   candidates tie at `U_i`. The authors' order breaks a tie by the
+//!   parents' scores, so a candidate scoring `U_i` whose last step cost less
+//!   than `δ_i`, the last step cost of the candidate that sets `U_i` (the
+//!   `top`-th best by score, then parent score; or the route's own path),
+//!   comes after it: its parent scores more. Its floor in `g_i` is then
+//!   `U_i − 1` instead of `U_i` ([`TieFloor`]; nothing scores in between).
+//!   On Union Square's BSD this keeps 5 964 candidates per route instead of
+//!   6 754.
 //! * After the search we check at every step that the kept `top`-th best,
 //!   or else the first correct kept candidate, scores at most `U_i`:
 //!   everything scoring at most `U_i` is kept, so the first is then the
 //!   full search's top-k and the second has every candidate ranked before
-//!   it, and the rank is certified. If the check fails the route is re-run
+//!   it, and the rank is certified (with `δ_i`: "at most `U_i`" becomes
+//!   "below `U_i`, or at `U_i` after a step of at least `δ_i`", which is
+//!   what its floors keep). If the check fails the route is re-run
 //!   on the tree engine (counted in [`BoundedPlan::fallbacks`]).
 //!
 //! The floor quirk of the culling formula (`floor(n/100·100)` may be `n−1`,
@@ -329,6 +340,11 @@ pub struct BoundedPlan<'a> {
     /// Fallbacks for want of a witness, and for an upper bound found wrong.
     fail_witness: AtomicUsize,
     fail_bound: AtomicUsize,
+    /// Whether every step cost is an exact integer from the rows and an
+    /// allowed step adds no penalty (exact node costs; turns off or hard):
+    /// then ties at `U_i` are split by the last step cost (`δ_i`, see
+    /// [`backward`]), which prunes many of integer costs' ties.
+    ties: bool,
     /// Unique per plan (keys the workspace's cached rows).
     id: u64,
     /// Rows shared by the routes of one evaluation ([`BoundedPlan::share_rows`]).
@@ -454,6 +470,8 @@ impl<'a> BoundedPlan<'a> {
             to: lay.exc.iter().map(|e| e.to).collect(),
             code: Vec::new(),
         };
+        let rows = cost.bounds(&lay.node);
+        let ties = rows.exact() && !cost.edge_costs() && !matches!(cfg.turns, TurnMode::Soft(_));
         Some(BoundedPlan {
             sg,
             cost,
@@ -461,7 +479,7 @@ impl<'a> BoundedPlan<'a> {
             exc_pen_dn,
             exc_in_soa,
             exc_soa,
-            rows: cost.bounds(&lay.node),
+            rows,
             cfg: *cfg,
             chain_pen32,
             exc_in_pen32,
@@ -474,6 +492,7 @@ impl<'a> BoundedPlan<'a> {
             pruned: AtomicUsize::new(0),
             fail_witness: AtomicUsize::new(0),
             fail_bound: AtomicUsize::new(0),
+            ties,
             id: PLAN_IDS.fetch_add(1, AtOrd::Relaxed),
             cache: None,
             counts,
@@ -725,12 +744,19 @@ impl<'a> BoundedPlan<'a> {
             let Some(node) = o.and_then(|o| self.ub_node(query, b, i, c, (o, q))) else {
                 return route.len();
             };
+            let last = match i {
+                0 => 0.0,
+                _ => b.ub_tree.score[node as usize] - b.ub_tree.score[c as usize],
+            };
             c = node;
             let sc = b.ub_tree.score[c as usize];
             if sc < b.u[i] {
                 b.u[i] = sc;
+                b.du[i] = if self.ties { last } else { 0.0 };
             } else if sc > b.u[i] {
                 until = i + 1;
+            } else if self.ties && last > b.du[i] {
+                b.du[i] = last;
             }
         }
         until
@@ -829,6 +855,7 @@ impl<'a> BoundedPlan<'a> {
         // fewer there, for integer costs' ties.)
         let width = 2 * self.cfg.top;
         b.u.clear();
+        b.du.clear();
         b.walks.reset();
         b.exact.memo.reset();
         b.exact.edge.reset();
@@ -862,13 +889,25 @@ impl<'a> BoundedPlan<'a> {
                 }
             }
             let tree = &b.ub_tree;
-            b.pool_ub
-                .sort_by(|&x, &y| tree.score[x as usize].total_cmp(&tree.score[y as usize]));
-            b.u.push(if b.pool_ub.len() >= self.cfg.top {
-                tree.score[b.pool_ub[self.cfg.top - 1] as usize]
-            } else {
-                f64::INFINITY
+            let score = |x: u32| tree.score[x as usize];
+            // With ties: ordered as the search orders them by their last two
+            // scores, so that the `top`-th sets `δ_i` too.
+            let before = |x: u32| match tree.parent[x as usize] {
+                p if self.ties && p != NONE => score(p),
+                _ => 0.0,
+            };
+            b.pool_ub.sort_by(|&x, &y| {
+                score(x)
+                    .total_cmp(&score(y))
+                    .then(before(x).total_cmp(&before(y)))
             });
+            let (ui, di) = match b.pool_ub.get(self.cfg.top - 1) {
+                Some(&x) if self.ties && i > 0 => (score(x), score(x) - before(x)),
+                Some(&x) => (score(x), 0.0),
+                None => (f64::INFINITY, 0.0),
+            };
+            b.u.push(ui);
+            b.du.push(di);
             b.beam.clear();
             b.beam.extend(b.pool_ub.iter().take(width));
         }
@@ -941,6 +980,7 @@ impl<'a> BoundedPlan<'a> {
             path_bits,
             walks_n,
             u,
+            du,
             exact,
             cur,
             next,
@@ -1065,7 +1105,15 @@ impl<'a> BoundedPlan<'a> {
             // Everything scoring at most `U_i` is kept. That holds the top-k
             // when its last scores at most `U_i`; else, when the first
             // correct candidate does, everything ranked before it.
-            let within = |k: usize| tree.score[top[k] as usize] <= u[i];
+            // (With `δ_i`: or else scoring `U_i` after a step of at least
+            // `δ_i`, as [`tie_floor`] keeps.)
+            let within = |k: usize| {
+                let (c, ui) = (top[k] as usize, u[i]);
+                let sc = tree.score[c];
+                sc < ui
+                    || sc == ui
+                        && (du[i] == 0.0 || sc - tree.score[tree.parent[c] as usize] >= du[i])
+            };
             let certified = (top.len() == cfg.top && within(cfg.top - 1))
                 || (!*record_tops && rank > 0 && within(rank as usize - 1));
             if !complete && !certified {
@@ -1560,6 +1608,10 @@ pub(crate) struct BoundedWs {
     /// Per step: `U_i`, lowered to the route's own score where that is
     /// smaller (unless the top candidates are recorded).
     u: Vec<f64>,
+    /// Per step: `δ_i`, the last step cost of the candidate that sets `U_i`
+    /// (0 where unknown, and always 0 unless [`BoundedPlan::ties`]): ties at
+    /// `U_i` whose last step cost less come after it.
+    du: Vec<f64>,
     exact: ExactCosts,
     /// Viterbi walks materialised in `ub_tree` (node or [`NONE`]).
     walks: StampMap<u32>,
@@ -2003,6 +2055,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
         reach,
         qs,
         u,
+        du,
         ..
     } = b;
     let rows = plan.lb_rows((lb, lb_units), slots, n);
@@ -2022,11 +2075,19 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
         if f64::from(f) < x { f.next_up() } else { f }
     };
     let finite_last = inf_until.is_none_or(|k| k < last);
-    g[last * n..].fill(if finite_last {
-        up(u[last])
+    if finite_last {
+        let ui = up(u[last]);
+        let gl = &mut g[last * n..];
+        match tie_floor(rows.get(last), ui, du[last]) {
+            Some(fl) => gl
+                .iter_mut()
+                .zip(rows.get(last).q)
+                .for_each(|(o, &q)| *o = fl.at(q)),
+            None => gl.fill(ui),
+        }
     } else {
-        f32::INFINITY
-    });
+        g[last * n..].fill(f32::INFINITY);
+    }
     for i in (0..last).rev() {
         let qk = qs[i] as usize;
         let here = i as u16;
@@ -2051,19 +2112,23 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             continue;
         }
         let ui = up(u[i]);
+        let floor = tie_floor(rows.get(i), ui, du[i]);
         let l1 = rows.get(i + 1);
         let (lq, unit) = (&l1.q[..n], l1.unit);
         let pen = &plan.chain_pen_dn[qk][..n];
         let (lo, hi) = g.split_at_mut((i + 1) * n);
         let (gi, g1) = (&mut lo[i * n..], &hi[..n]);
-        backward_chain(
-            &mut gi[..n - 1],
-            (&g1[1..n], &lq[1..n], &pen[..n - 1]),
-            unit,
-            ui,
-            eps,
-        );
-        gi[n - 1] = ui;
+        let chain = (&g1[1..n], &lq[1..n], &pen[..n - 1]);
+        match floor {
+            Some(fl) => {
+                backward_chain_ties(&mut gi[..n - 1], chain, unit, fl, eps);
+                gi[n - 1] = fl.at(fl.row.q[n - 1]);
+            }
+            None => {
+                backward_chain(&mut gi[..n - 1], chain, unit, ui, eps);
+                gi[n - 1] = ui;
+            }
+        }
         let soa = &plan.exc_soa;
         let m = soa.from.len();
         let (from, to, epen) = (&soa.from[..m], &soa.to[..m], &plan.exc_pen_dn[qk][..m]);
@@ -2075,6 +2140,61 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             // (∞ − ∞).
             gi[f] = v.max(gi[f]);
         }
+    }
+}
+
+/// `g_i`'s floor where ties at `U_i` are split by `δ_i > 0`
+/// ([`BoundedPlan::ties`]): `U_i − 1` at a position whose step cost (exact,
+/// from `row`) is below `δ_i`, else `U_i`. A candidate there scoring `U_i`
+/// comes after the one that sets `U_i` (its parent scores more, and the
+/// authors' order compares the parents next), and with integer costs nothing
+/// scores between `U_i − 1` and `U_i`.
+#[derive(Clone, Copy)]
+struct TieFloor<'x> {
+    row: QRow<'x>,
+    ui: f32,
+    di: f32,
+}
+
+impl TieFloor<'_> {
+    /// The floor at a position of step cost code `q`.
+    #[inline(always)]
+    fn at(&self, q: u16) -> f32 {
+        if decode(q, self.row.unit) >= self.di {
+            self.ui
+        } else {
+            self.ui - 1.0
+        }
+    }
+}
+
+/// The [`TieFloor`] of step `i`, or `None` (the floor is `U_i`) where
+/// `δ_i = 0`.
+fn tie_floor(row: QRow<'_>, ui: f32, di: f64) -> Option<TieFloor<'_>> {
+    // `δ_i` is an integer (a difference of integer scores).
+    (di > 0.0).then_some(TieFloor {
+        row,
+        ui,
+        di: di as f32,
+    })
+}
+
+dispatch!(backward_chain_ties, backward_chain_ties_avx2, backward_chain_ties_body, (out: &mut [f32], rows: (&[f32], &[u16], &[f32]), unit: f32, floor: TieFloor<'_>, eps: f32));
+
+/// [`backward_chain`] with a [`TieFloor`] in place of `U_i`.
+#[inline(always)]
+fn backward_chain_ties_body(
+    out: &mut [f32],
+    (g1, lq, pen): (&[f32], &[u16], &[f32]),
+    unit: f32,
+    floor: TieFloor<'_>,
+    eps: f32,
+) {
+    let own = &floor.row.q[..out.len()];
+    for ((((o, &gx), &l), &pe), &q) in out.iter_mut().zip(g1).zip(lq).zip(pen).zip(own) {
+        let v = ((gx - decode(l, unit)) - pe) + eps;
+        let f = floor.at(q);
+        *o = if v > f { v } else { f };
     }
 }
 
