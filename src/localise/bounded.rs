@@ -319,6 +319,9 @@ pub struct BoundedPlan<'a> {
     /// bounds.
     chain_pen_dn: [Vec<f32>; 3],
     exc_pen_dn: [Vec<f32>; 3],
+    /// Per CSR edge: its target's position (one load in the forward pass
+    /// instead of two dependent ones).
+    edge_pos: Vec<u32>,
     /// The other edges as separate arrays: by target ([`Layout::exc_in`])
     /// and by source ([`Layout::exc`]).
     exc_in_soa: ExcSoa,
@@ -477,6 +480,9 @@ impl<'a> BoundedPlan<'a> {
             cost,
             chain_pen_dn,
             exc_pen_dn,
+            edge_pos: (0..n as u32)
+                .flat_map(|v| graph.successors(v).iter().map(|&s| lay.pos[s as usize]))
+                .collect(),
             exc_in_soa,
             exc_soa,
             rows,
@@ -1146,7 +1152,7 @@ impl<'a> BoundedPlan<'a> {
                     let Some(penalty) = sg.step_rule(edges + o, m, cfg, qbit, revisits) else {
                         continue;
                     };
-                    let p2 = lay.pos[s as usize] as usize;
+                    let p2 = self.edge_pos[edges + o] as usize;
                     let gp = f64::from(gi[p2]) + slack;
                     let lower = base + (penalty + f64::from(li.at(p2)));
                     if lower > gp {
