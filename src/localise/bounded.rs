@@ -2037,9 +2037,24 @@ fn backward_chain_body(
     eps: f32,
 ) {
     for (((o, &gx), &l), &pe) in out.iter_mut().zip(g1).zip(lq).zip(pen) {
-        let v = ((gx - decode(l, unit)) - pe) + eps;
-        *o = if v > ui { v } else { ui };
+        *o = above(step_back(gx, decode(l, unit), pe, eps), ui);
     }
+}
+
+/// One backward step's value over an edge into a position: its `g`, less
+/// its cost and the edge's penalty (rounded down), plus `eps`, in this
+/// order (the rounding [`backward_body`]'s margin covers). The one formula
+/// of the dense and chain steps.
+#[inline(always)]
+fn step_back(g1: f32, cost: f32, pen_dn: f32, eps: f32) -> f32 {
+    ((g1 - cost) - pen_dn) + eps
+}
+
+/// `v`, or the floor `f` where `v` is not above it (also where `v` is NaN,
+/// `∞ − ∞`).
+#[inline(always)]
+fn above(v: f32, f: f32) -> f32 {
+    if v > f { v } else { f }
 }
 
 /// The backward max-plus pass (`g`, in `f32`, kept above the exact values)
@@ -2140,7 +2155,7 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
         let (from, to, epen) = (&soa.from[..m], &soa.to[..m], &plan.exc_pen_dn[qk][..m]);
         for k in 0..m {
             let t = to[k] as usize;
-            let v = ((g1[t] - decode(lq[t], unit)) - epen[k]) + eps;
+            let v = step_back(g1[t], decode(lq[t], unit), epen[k], eps);
             let f = from[k] as usize;
             // `max` is branch-free, and like `>` it ignores a NaN `v`
             // (∞ − ∞).
@@ -2198,9 +2213,7 @@ fn backward_chain_ties_body(
 ) {
     let own = &floor.row.q[..out.len()];
     for ((((o, &gx), &l), &pe), &q) in out.iter_mut().zip(g1).zip(lq).zip(pen).zip(own) {
-        let v = ((gx - decode(l, unit)) - pe) + eps;
-        let f = floor.at(q);
-        *o = if v > f { v } else { f };
+        *o = above(step_back(gx, decode(l, unit), pe, eps), floor.at(q));
     }
 }
 
