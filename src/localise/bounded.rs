@@ -112,8 +112,9 @@ use rayon::prelude::*;
 use super::golden::AreaGraph;
 use super::qrow::{QRow, decode, quantise};
 use super::search::{
-    CostModel, EdgeRows, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig, SearchGraph, Tree,
-    TurnMode, Workspace, cull, down_f32, search_route_with, select_top, turn_penalty, turn_rule,
+    CostModel, EdgeRows, EdgeRule, NONE, PathCounts, Query, Rank, RowBounds, SearchConfig,
+    SearchGraph, Tree, TurnMode, Workspace, cull, down_f32, edge_rule, search_route_with,
+    select_top, turn_penalty, turn_rule,
 };
 use super::simd::dispatch;
 use super::spare::Spare;
@@ -302,6 +303,16 @@ impl Layout {
     }
 }
 
+/// One CSR edge as the forward pass reads it.
+#[derive(Clone, Copy)]
+struct FwdEdge {
+    /// The target location.
+    to: u32,
+    /// The target's position ([`Layout::pos`]).
+    pos: u32,
+    rule: EdgeRule,
+}
+
 /// A prepared bounded search: one graph, one cost model, one configuration.
 pub struct BoundedPlan<'a> {
     sg: &'a SearchGraph<'a>,
@@ -319,9 +330,10 @@ pub struct BoundedPlan<'a> {
     /// bounds.
     chain_pen_dn: [Vec<f32>; 3],
     exc_pen_dn: [Vec<f32>; 3],
-    /// Per CSR edge: its target's position (one load in the forward pass
-    /// instead of two dependent ones).
-    edge_pos: Vec<u32>,
+    /// Per CSR edge, what the forward pass reads of it, in one record: its
+    /// target, the target's position and its turn rule (one load instead of
+    /// three, two of them dependent).
+    fwd_edges: Vec<FwdEdge>,
     /// The other edges as separate arrays: by target ([`Layout::exc_in`])
     /// and by source ([`Layout::exc`]).
     exc_in_soa: ExcSoa,
@@ -480,8 +492,14 @@ impl<'a> BoundedPlan<'a> {
             cost,
             chain_pen_dn,
             exc_pen_dn,
-            edge_pos: (0..n as u32)
-                .flat_map(|v| graph.successors(v).iter().map(|&s| lay.pos[s as usize]))
+            fwd_edges: (0..n as u32)
+                .flat_map(|v| graph.successors(v).iter().map(move |&s| (v, s)))
+                .zip(&sg.rules)
+                .map(|((_, s), &rule)| FwdEdge {
+                    to: s,
+                    pos: lay.pos[s as usize],
+                    rule,
+                })
                 .collect(),
             exc_in_soa,
             exc_soa,
@@ -1005,8 +1023,15 @@ impl<'a> BoundedPlan<'a> {
         // (`None`: nothing pruned). Where none can, the kept candidates are
         // the full search's, and its culling is applied exactly.
         let mut dmax: Option<usize> = None;
-        let note =
-            |d: &mut Option<usize>, r: u16| *d = Some(d.map_or(r as usize, |x| x.max(r as usize)));
+        // No step is later than the last: from there on the reach row (a
+        // cache miss for most pruned steps) need not be read.
+        let last = Some(len - 1);
+        let note = |d: &mut Option<usize>, reach: &[u16], p: usize| {
+            if *d != last {
+                let r = reach[p] as usize;
+                *d = Some(d.map_or(r, |x| x.max(r)));
+            }
+        };
         // The most any candidate pruned at the current step scores (a lower
         // bound of it), over those whose parents are certain. Each of them is
         // a candidate of the full search at this step: its ancestors are ours
@@ -1014,12 +1039,11 @@ impl<'a> BoundedPlan<'a> {
         let mut wit = f64::NEG_INFINITY;
         // Step 0: the roots that pass.
         let q0 = query.route[0];
-        for p in 0..n {
-            let v = lay.node[p];
-            let gp = f64::from(g[p]) + slack;
+        for (p, (&v, &g0)) in lay.node.iter().zip(&g[..n]).enumerate() {
+            let gp = f64::from(g0) + slack;
             let l = f64::from(row0.at(p));
             if l > gp {
-                note(&mut dmax, reach[p]);
+                note(&mut dmax, reach, p);
                 wit = wit.max(l);
                 continue;
             }
@@ -1031,7 +1055,7 @@ impl<'a> BoundedPlan<'a> {
             if c <= gp {
                 cur.push(tree.push(v, NONE, c, 0));
             } else {
-                note(&mut dmax, reach[p]);
+                note(&mut dmax, reach, p);
                 wit = wit.max(c);
             }
         }
@@ -1049,13 +1073,15 @@ impl<'a> BoundedPlan<'a> {
         path_bits.clear();
         path_bits.extend(tree.loc.iter().map(|&v| loc_bit(v)));
         let mut ranks = Vec::with_capacity(len);
+        // How many of `cur` are uncertain (counted as they are pushed).
+        let mut n_unc = 0;
         for i in 0..len {
             let m = i + 1;
             let complete = dmax.is_none_or(|d| d < i);
             // Candidates that the full search may have dropped by the floor
             // quirk are marked uncertain (with their descendants); the result
             // stands as long as none of them reaches the top-k.
-            let n_unc = cur.iter().filter(|&&c| unc[c as usize]).count();
+            debug_assert_eq!(n_unc, cur.iter().filter(|&&c| unc[c as usize]).count());
             if complete && n_unc == 0 {
                 let keep = cfg.kept(cur.len());
                 if keep < cur.len() {
@@ -1136,6 +1162,7 @@ impl<'a> BoundedPlan<'a> {
             let qbit = query.turns.get(m - 1).copied();
             let (gi, li, oki) = (&g[m * n..(m + 1) * n], rows.get(m), &reach[m * n..]);
             next.clear();
+            n_unc = 0;
             witnesses.step(&wcx, m);
             wit = f64::NEG_INFINITY;
             for &c in cur.iter() {
@@ -1144,19 +1171,21 @@ impl<'a> BoundedPlan<'a> {
                 let base = tree.score[ci];
                 let certain = !unc[ci];
                 let bits = path_bits[ci];
-                let edges = sg.edge_start[v as usize] as usize;
-                for (o, &s) in graph.successors(v).iter().enumerate() {
+                let v_ = v as usize;
+                let edges = sg.edge_start[v_] as usize..sg.edge_start[v_ + 1] as usize;
+                for (o, fe) in self.fwd_edges[edges.clone()].iter().enumerate() {
+                    let s = fe.to;
                     // The walk up the path only where the path's bits allow
                     // `s` on it.
                     let revisits = || bits & loc_bit(s) != 0 && tree.on_path(c, s);
-                    let Some(penalty) = sg.step_rule(edges + o, m, cfg, qbit, revisits) else {
+                    let Some(penalty) = edge_rule(fe.rule, m, cfg, qbit, revisits) else {
                         continue;
                     };
-                    let p2 = self.edge_pos[edges + o] as usize;
+                    let p2 = fe.pos as usize;
                     let gp = f64::from(gi[p2]) + slack;
                     let lower = base + (penalty + f64::from(li.at(p2)));
                     if lower > gp {
-                        note(&mut dmax, oki[p2]);
+                        note(&mut dmax, oki, p2);
                         dropped += 1;
                         if certain {
                             wit = wit.max(lower);
@@ -1171,8 +1200,13 @@ impl<'a> BoundedPlan<'a> {
                     let sc = base + (penalty + d);
                     if sc <= gp {
                         next.push(tree.push(s, c, sc, o as u8));
+                        // The child's path bits and uncertainty, its parent's
+                        // at hand.
+                        path_bits.push(bits | loc_bit(s));
+                        unc.push(!certain);
+                        n_unc += usize::from(!certain);
                     } else {
-                        note(&mut dmax, oki[p2]);
+                        note(&mut dmax, oki, p2);
                         dropped += 1;
                         if certain {
                             wit = wit.max(sc);
@@ -1180,13 +1214,7 @@ impl<'a> BoundedPlan<'a> {
                     }
                 }
             }
-            unc.resize(tree.loc.len(), false);
-            path_bits.resize(tree.loc.len(), 0);
-            for &c in next.iter() {
-                let (c, p) = (c as usize, tree.parent[c as usize] as usize);
-                unc[c] = unc[p];
-                path_bits[c] = path_bits[p] | loc_bit(tree.loc[c]);
-            }
+            debug_assert_eq!(path_bits.len(), tree.loc.len());
             std::mem::swap(cur, next);
         }
         self.pruned.fetch_add(dropped, AtOrd::Relaxed);

@@ -376,6 +376,7 @@ impl Tree {
         self.flat_root.clear();
     }
 
+    #[inline]
     pub(crate) fn push(&mut self, loc: u32, parent: u32, score: f64, ord: u8) -> u32 {
         self.loc.push(loc);
         self.parent.push(parent);
@@ -1068,15 +1069,27 @@ impl SearchGraph<'_> {
     ) -> Option<f64> {
         // The turn rule first: it is one load, and under the hard constraint
         // it drops about half the steps before their revisit walk.
-        let rule = self.rules[e];
-        let penalty = turn_rule(cfg, rule.turn_deg, qbit)?;
-        // A candidate of m locations has m-1 edges; one with fewer than the
-        // shortest way back from the target cannot contain it.
-        if (rule.back_dist as usize) < m && revisits() {
-            return None;
-        }
-        Some(penalty)
+        edge_rule(self.rules[e], m, cfg, qbit, revisits)
     }
+}
+
+/// [`SearchGraph::step_rule`] for an edge whose [`EdgeRule`] the caller
+/// holds (the bounded engine keeps it beside the edge's target).
+#[inline]
+pub(crate) fn edge_rule(
+    rule: EdgeRule,
+    m: usize,
+    cfg: &SearchConfig,
+    qbit: Option<bool>,
+    revisits: impl FnOnce() -> bool,
+) -> Option<f64> {
+    let penalty = turn_rule(cfg, rule.turn_deg, qbit)?;
+    // A candidate of m locations has m-1 edges; one with fewer than the
+    // shortest way back from the target cannot contain it.
+    if (rule.back_dist as usize) < m && revisits() {
+        return None;
+    }
+    Some(penalty)
 }
 
 /// The turn rule for the step `v → s` of a query whose turn bit is `qbit`:
