@@ -1000,7 +1000,6 @@ impl<'a> BoundedPlan<'a> {
             slots,
             g,
             reach,
-            unc,
             path_bits,
             walks_n,
             u,
@@ -1068,8 +1067,6 @@ impl<'a> BoundedPlan<'a> {
             len,
         };
         let mut dropped = n - cur.len();
-        unc.clear();
-        unc.resize(tree.loc.len(), false);
         path_bits.clear();
         path_bits.extend(tree.loc.iter().map(|&v| loc_bit(v)));
         let mut ranks = Vec::with_capacity(len);
@@ -1081,7 +1078,12 @@ impl<'a> BoundedPlan<'a> {
             // Candidates that the full search may have dropped by the floor
             // quirk are marked uncertain (with their descendants); the result
             // stands as long as none of them reaches the top-k.
-            debug_assert_eq!(n_unc, cur.iter().filter(|&&c| unc[c as usize]).count());
+            debug_assert_eq!(
+                n_unc,
+                cur.iter()
+                    .filter(|&&c| uncertain(path_bits[c as usize]))
+                    .count()
+            );
             if complete && n_unc == 0 {
                 let keep = cfg.kept(cur.len());
                 if keep < cur.len() {
@@ -1104,7 +1106,7 @@ impl<'a> BoundedPlan<'a> {
                     .then(|| {
                         cur.iter()
                             .copied()
-                            .filter(|&c| !unc[c as usize])
+                            .filter(|&c| !uncertain(path_bits[c as usize]))
                             .max_by(|&a, &b| tree.cmp(a, b))
                     })
                     .flatten();
@@ -1121,12 +1123,12 @@ impl<'a> BoundedPlan<'a> {
                                 witnesses.worse_than(worst_score) >= drops.len()
                             });
                     if !certified {
-                        unc[worst as usize] = true;
+                        path_bits[worst as usize] |= UNCERTAIN;
                     }
                 }
             }
             select_top(tree, cur, cfg.top, top);
-            if top.iter().any(|&c| unc[c as usize]) {
+            if top.iter().any(|&c| uncertain(path_bits[c as usize])) {
                 self.fail_witness.fetch_add(1, AtOrd::Relaxed);
                 return None;
             }
@@ -1169,8 +1171,8 @@ impl<'a> BoundedPlan<'a> {
                 let ci = c as usize;
                 let v = tree.loc[ci];
                 let base = tree.score[ci];
-                let certain = !unc[ci];
                 let bits = path_bits[ci];
+                let certain = !uncertain(bits);
                 let v_ = v as usize;
                 let edges = sg.edge_start[v_] as usize..sg.edge_start[v_ + 1] as usize;
                 for (o, fe) in self.fwd_edges[edges.clone()].iter().enumerate() {
@@ -1203,7 +1205,6 @@ impl<'a> BoundedPlan<'a> {
                         // The child's path bits and uncertainty, its parent's
                         // at hand.
                         path_bits.push(bits | loc_bit(s));
-                        unc.push(!certain);
                         n_unc += usize::from(!certain);
                     } else {
                         note(&mut dmax, oki, p2);
@@ -1582,13 +1583,25 @@ fn pred(lay: &Layout, bp_row: &[u8], p: u32) -> (u32, u32) {
     }
 }
 
-/// One of 64 bits for location `v` (a multiplicative hash): a path whose
-/// bits lack `v`'s cannot contain `v`, so most revisit checks of the
-/// pruned search skip their walk up the path (a BSD route on Union Square
-/// walked some 14 000 parent links in them).
+/// One of 63 bits for location `v` (a multiplicative hash; bit 62 takes
+/// two hashes): a path whose bits lack `v`'s cannot contain `v`, so most
+/// revisit checks of the pruned search skip their walk up the path (a BSD
+/// route on Union Square walked some 14 000 parent links in them). The top
+/// bit is [`UNCERTAIN`].
 #[inline]
 fn loc_bit(v: u32) -> u64 {
-    1u64 << (v.wrapping_mul(0x9E37_79B9) >> 26)
+    1u64 << (v.wrapping_mul(0x9E37_79B9) >> 26).min(62)
+}
+
+/// The path bit of a candidate that the full search may have dropped by
+/// the floor quirk (and of its descendants, which inherit their parent's
+/// bits).
+const UNCERTAIN: u64 = 1 << 63;
+
+/// Whether path bits `bits` mark their candidate [`UNCERTAIN`].
+#[inline]
+fn uncertain(bits: u64) -> bool {
+    bits & UNCERTAIN != 0
 }
 
 /// Whether two nodes of one tree (same step) hold the same path.
@@ -1620,9 +1633,8 @@ pub(crate) struct BoundedWs {
     g: Vec<f32>,
     /// The last step a walk from here can reach (turn rules kept), `len × n`.
     reach: Vec<u16>,
-    /// Per tree node: possibly dropped by the full search's floor quirk.
-    unc: Vec<bool>,
-    /// Per tree node: the [`loc_bit`]s of its path's locations.
+    /// Per tree node: the [`loc_bit`]s of its path's locations, and
+    /// [`UNCERTAIN`].
     path_bits: Vec<u64>,
     /// Viterbi back-pointer codes, `len × n`.
     bp: Vec<u8>,
