@@ -360,6 +360,9 @@ pub struct BoundedPlan<'a> {
     /// then ties at `U_i` are split by the last step cost (`δ_i`, see
     /// [`backward`]), which prunes many of integer costs' ties.
     ties: bool,
+    /// Whether the rows give every step cost exactly (exact rows, no edge
+    /// costs): the searches then read costs from them.
+    exact_rows: bool,
     /// Unique per plan (keys the workspace's cached rows).
     id: u64,
     /// Rows shared by the routes of one evaluation ([`BoundedPlan::share_rows`]).
@@ -486,7 +489,8 @@ impl<'a> BoundedPlan<'a> {
             code: Vec::new(),
         };
         let rows = cost.bounds(&lay.node);
-        let ties = rows.exact() && !cost.edge_costs() && !matches!(cfg.turns, TurnMode::Soft(_));
+        let exact_rows = rows.exact() && !cost.edge_costs();
+        let ties = exact_rows && !matches!(cfg.turns, TurnMode::Soft(_));
         Some(BoundedPlan {
             sg,
             cost,
@@ -517,6 +521,7 @@ impl<'a> BoundedPlan<'a> {
             fail_witness: AtomicUsize::new(0),
             fail_bound: AtomicUsize::new(0),
             ties,
+            exact_rows,
             id: PLAN_IDS.fetch_add(1, AtOrd::Relaxed),
             cache: None,
             counts,
@@ -799,8 +804,19 @@ impl<'a> BoundedPlan<'a> {
         parent: u32,
         (o, s): (usize, u32),
     ) -> Option<u32> {
+        // Exact rows give every cost but edge costs, as in the forward pass
+        // (no memo, no call through the model).
+        let exact_row = |b: &BoundedWs| {
+            let rows = self.lb_rows((&b.lb, &b.lb_units), &b.slots, self.sg.graph.len());
+            let p = self.sg.layout.pos[s as usize] as usize;
+            f64::from(rows.get(i).at(p))
+        };
         if i == 0 {
-            let c = costs_exact(&mut b.exact.memo, self.cost, 0, query.route[0], s);
+            let c = if self.exact_rows {
+                exact_row(b)
+            } else {
+                costs_exact(&mut b.exact.memo, self.cost, 0, query.route[0], s)
+            };
             return Some(b.ub_tree.push(s, NONE, c, 0));
         }
         let v = b.ub_tree.loc[parent as usize];
@@ -808,7 +824,11 @@ impl<'a> BoundedPlan<'a> {
         let pen = self
             .sg
             .step_penalty(&b.ub_tree, parent, v, (o, s), i, &self.cfg, qbit)?;
-        let d = self.step_exact(&mut b.exact, i, query, v, o, s);
+        let d = if self.exact_rows {
+            exact_row(b)
+        } else {
+            self.step_exact(&mut b.exact, i, query, v, o, s)
+        };
         let sc = b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
         Some(b.ub_tree.push(s, parent, sc, o as u8))
     }
@@ -1014,8 +1034,7 @@ impl<'a> BoundedPlan<'a> {
         } = b;
         let rows = self.lb_rows((lb, lb_units), slots, n);
         let row0 = rows.get(0);
-        // Exact rows give every cost but edge costs.
-        let exact_rows = self.rows.exact() && !self.edge();
+        let exact_rows = self.exact_rows;
         cur.clear();
         drops.clear();
         // The last step at which descendants of pruned candidates may exist
