@@ -2216,9 +2216,9 @@ fn backward_body(plan: &BoundedPlan<'_>, b: &mut BoundedWs, n: usize, len: usize
             let t = to[k] as usize;
             let v = step_back(g1[t], decode(lq[t], unit), epen[k], eps);
             let f = from[k] as usize;
-            // `max` is branch-free, and like `>` it ignores a NaN `v`
-            // (∞ − ∞).
-            gi[f] = v.max(gi[f]);
+            // Branch-free, and it ignores a NaN `v` (∞ − ∞); `g` itself is
+            // never NaN.
+            gi[f] = above(v, gi[f]);
         }
     }
 }
