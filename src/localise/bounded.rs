@@ -497,9 +497,9 @@ impl<'a> BoundedPlan<'a> {
             chain_pen_dn,
             exc_pen_dn,
             fwd_edges: (0..n as u32)
-                .flat_map(|v| graph.successors(v).iter().map(move |&s| (v, s)))
+                .flat_map(|v| graph.successors(v).iter().copied())
                 .zip(&sg.rules)
-                .map(|((_, s), &rule)| FwdEdge {
+                .map(|(s, &rule)| FwdEdge {
                     to: s,
                     pos: lay.pos[s as usize],
                     rule,
@@ -1192,9 +1192,9 @@ impl<'a> BoundedPlan<'a> {
                 let base = tree.score[ci];
                 let bits = path_bits[ci];
                 let certain = !uncertain(bits);
-                let v_ = v as usize;
-                let edges = sg.edge_start[v_] as usize..sg.edge_start[v_ + 1] as usize;
-                for (o, fe) in self.fwd_edges[edges.clone()].iter().enumerate() {
+                let edges =
+                    sg.edge_start[v as usize] as usize..sg.edge_start[v as usize + 1] as usize;
+                for (o, fe) in self.fwd_edges[edges].iter().enumerate() {
                     let s = fe.to;
                     // The walk up the path only where the path's bits allow
                     // `s` on it.

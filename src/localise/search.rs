@@ -1067,8 +1067,6 @@ impl SearchGraph<'_> {
         qbit: Option<bool>,
         revisits: impl FnOnce() -> bool,
     ) -> Option<f64> {
-        // The turn rule first: it is one load, and under the hard constraint
-        // it drops about half the steps before their revisit walk.
         edge_rule(self.rules[e], m, cfg, qbit, revisits)
     }
 }
@@ -1083,6 +1081,8 @@ pub(crate) fn edge_rule(
     qbit: Option<bool>,
     revisits: impl FnOnce() -> bool,
 ) -> Option<f64> {
+    // The turn rule first: it is one load, and under the hard constraint it
+    // drops about half the steps before their revisit walk.
     let penalty = turn_rule(cfg, rule.turn_deg, qbit)?;
     // A candidate of m locations has m-1 edges; one with fewer than the
     // shortest way back from the target cannot contain it.
