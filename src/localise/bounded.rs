@@ -1184,6 +1184,8 @@ impl<'a> BoundedPlan<'a> {
             let (gi, li, oki) = (&g[m * n..(m + 1) * n], rows.get(m), &reach[m * n..]);
             next.clear();
             n_unc = 0;
+            // The step's children are the tree's newest nodes, in order.
+            let first_child = tree.loc.len() as u32;
             witnesses.step(&wcx, m);
             wit = f64::NEG_INFINITY;
             for &c in cur.iter() {
@@ -1220,7 +1222,7 @@ impl<'a> BoundedPlan<'a> {
                     };
                     let sc = base + (penalty + d);
                     if sc <= gp {
-                        next.push(tree.push(s, c, sc, o as u8));
+                        tree.push(s, c, sc, o as u8);
                         // The child's path bits and uncertainty, its parent's
                         // at hand.
                         path_bits.push(bits | loc_bit(s));
@@ -1234,6 +1236,7 @@ impl<'a> BoundedPlan<'a> {
                     }
                 }
             }
+            next.extend(first_child..tree.loc.len() as u32);
             debug_assert_eq!(path_bits.len(), tree.loc.len());
             std::mem::swap(cur, next);
         }
