@@ -328,6 +328,11 @@ impl CostModel for FusedCost<'_> {
     }
 }
 
+thread_local! {
+    /// [`FusedRows::rows`]' scratch row for the parts after the first.
+    static FUSED_PART: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Row bounds of a fused cost: the parts' bounds, weighed and summed in
 /// `f32` with a relative margin for the roundings.
 struct FusedRows<'a> {
@@ -343,24 +348,40 @@ impl RowBounds for FusedRows<'_> {
     }
 
     fn rows(&self, step: usize, qs: &[u32], out: &mut [f32]) {
-        let mut part = vec![0f32; out.len()];
-        out.fill(0.0);
-        for (p, &s) in self.parts.iter().zip(&self.scales) {
-            p.rows(step, qs, &mut part);
-            // Every term is ≥ 0; each f32 step loses at most 2^-24 relative,
-            // so (1 - 1e-6) per term keeps a lower bound for up to dozens of parts.
-            let w = (1.0 / s) as f32 * (1.0 - 1e-6);
-            for (o, &x) in out.iter_mut().zip(&part) {
-                *o += x.max(0.0) * w;
-            }
-        }
         // (And the `f32` sums of the Euclidean terms ([`simd::fused_sq`]):
         // each loses under `(dim + 2) · 2⁻²⁴` of the squared distance, so
         // at most half that of a distance.)
         let dim = self.dims.iter().max().copied().unwrap_or(0) as f32;
         let shrink = 1.0 - 1e-6 * self.parts.len() as f32 - (dim + 2.0) * f32::EPSILON;
-        for o in out.iter_mut() {
-            *o *= shrink;
+        // Every term is ≥ 0; each f32 step loses at most 2^-24 relative,
+        // so (1 - 1e-6) per term keeps a lower bound for up to dozens of parts.
+        let weight = |s: f64| (1.0 / s) as f32 * (1.0 - 1e-6);
+        let last = self.parts.len().saturating_sub(1);
+        // The first part's bounds go straight into `out`, the others through
+        // a scratch row kept per thread: a fresh, zeroed one per call was
+        // half the cost of the shared rows' preparation (a memset of 80 kB
+        // per group of rows on Union Square).
+        FUSED_PART.with_borrow_mut(|part| {
+            for (k, (p, &s)) in self.parts.iter().zip(&self.scales).enumerate() {
+                let w = weight(s);
+                let scale = if k == last { shrink } else { 1.0 };
+                if k == 0 {
+                    p.rows(step, qs, out);
+                    // (`0 + t`, as the sum from zero this replaces.)
+                    for o in out.iter_mut() {
+                        *o = (0.0 + o.max(0.0) * w) * scale;
+                    }
+                    continue;
+                }
+                part.resize(out.len(), 0.0);
+                p.rows(step, qs, &mut part[..out.len()]);
+                for (o, &x) in out.iter_mut().zip(part.iter()) {
+                    *o = (*o + x.max(0.0) * w) * scale;
+                }
+            }
+        });
+        if self.parts.is_empty() {
+            out.fill(0.0);
         }
     }
 
