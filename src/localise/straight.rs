@@ -29,6 +29,11 @@ use super::spare::Spare;
 /// tree engine below the deepest level kept.
 const FOREST_NODES: usize = 4 << 20;
 
+/// The score of a node that culling dropped, and so of its descendants
+/// (real scores are finite: costs are, and straight steps carry no
+/// penalty). Above every threshold, so the top-k scan passes it over.
+const DEAD: f64 = f64::INFINITY;
+
 /// The straight simple paths of a graph under one turn threshold (see the
 /// module documentation).
 pub struct StraightForest {
@@ -101,11 +106,10 @@ pub(crate) struct ForestWs {
     score: Vec<Vec<f64>>,
     /// One level's step costs, where it takes no whole row.
     costs: Vec<f64>,
-    /// Whether culling has dropped anything; then `dead` flags the current
-    /// level's dropped nodes (and their descendants).
+    /// Whether culling has dropped anything. A dropped node's score is set
+    /// to [`DEAD`], which its descendants' sums then carry: no flags to
+    /// pass down the levels.
     any_dead: bool,
-    dead: Vec<bool>,
-    dead_next: Vec<bool>,
     /// Scratch: a level's live nodes, for culling; the top-k.
     alive: Vec<u32>,
     top: Vec<u32>,
@@ -404,11 +408,7 @@ impl StraightForest {
                 }
                 alive = lv.loc.len();
                 if fw.any_dead {
-                    fw.dead_next.clear();
-                    fw.dead_next
-                        .extend(lv.parent.iter().map(|&p| fw.dead[p as usize]));
-                    std::mem::swap(&mut fw.dead, &mut fw.dead_next);
-                    alive = fw.dead.iter().filter(|&&d| !d).count();
+                    alive = fw.score[i].iter().filter(|&&x| x != DEAD).count();
                 }
             }
             let keep = cfg.kept(alive);
@@ -448,7 +448,7 @@ impl StraightForest {
             // turning steps (the hard constraint charges them nothing).
             let mut parent = (NONE, NONE);
             for &(j, o) in turning {
-                if fw.any_dead && fw.dead[j as usize] {
+                if fw.score[i][j as usize] == DEAD {
                     continue;
                 }
                 if parent.0 != j {
@@ -464,7 +464,7 @@ impl StraightForest {
             return big_m + 1;
         }
         for (j, &v) in lv.loc.iter().enumerate() {
-            if fw.any_dead && fw.dead[j] {
+            if fw.score[i][j] == DEAD {
                 continue;
             }
             let base = fw.score[i][j];
@@ -515,14 +515,10 @@ impl StraightForest {
     /// Drops all but the `keep` best live nodes of level `i`.
     fn cull(&self, i: usize, fw: &mut ForestWs, keep: usize, flat: bool) {
         let len = self.levels[i].loc.len();
-        if !fw.any_dead {
-            fw.any_dead = true;
-            fw.dead.clear();
-            fw.dead.resize(len, false);
-        }
         fw.alive.clear();
         fw.alive
-            .extend((0..len as u32).filter(|&j| !fw.dead[j as usize]));
+            .extend((0..len as u32).filter(|&j| fw.score[i][j as usize] != DEAD));
+        fw.any_dead = true;
         let score = &fw.score;
         if keep + 1 == fw.alive.len() {
             // The floor quirk at 100 %: only the worst goes, found by a scan
@@ -534,7 +530,7 @@ impl StraightForest {
                     worst = j;
                 }
             }
-            fw.dead[worst as usize] = true;
+            fw.score[i][worst as usize] = DEAD;
             return;
         }
         if keep > 0 {
@@ -542,20 +538,14 @@ impl StraightForest {
                 .select_nth_unstable_by(keep - 1, |&a, &b| self.cmp(score, i, a, b, flat));
         }
         for &j in &fw.alive[keep..] {
-            fw.dead[j as usize] = true;
+            fw.score[i][j as usize] = DEAD;
         }
     }
 
     /// The `k` best live nodes of level `i`, best first, into `fw.top` (as
     /// [`super::search::select_top`]).
     fn select_top(&self, i: usize, fw: &mut ForestWs, k: usize, flat: bool) {
-        let ForestWs {
-            score,
-            any_dead,
-            dead,
-            top,
-            ..
-        } = fw;
+        let ForestWs { score, top, .. } = fw;
         top.clear();
         if k == 0 {
             return;
@@ -565,7 +555,7 @@ impl StraightForest {
             // All tie: the first k live nodes.
             top.extend(
                 (0..sc.len() as u32)
-                    .filter(|&j| !*any_dead || !dead[j as usize])
+                    .filter(|&j| sc[j as usize] != DEAD)
                     .take(k),
             );
             return;
@@ -579,7 +569,7 @@ impl StraightForest {
             if j >= sc.len() {
                 break;
             }
-            if !(*any_dead && dead[j]) {
+            if sc[j] != DEAD {
                 offer_top(top, k, j as u32, |a, b| self.cmp(score, i, a, b, flat));
                 if top.len() == k {
                     thr = sc[top[k - 1] as usize];
