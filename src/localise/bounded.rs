@@ -908,7 +908,9 @@ impl<'a> BoundedPlan<'a> {
         for i in 0..len {
             b.pool_ub.clear();
             // The beam, one step on.
-            if i > 0 {
+            if i > 0 && !self.exact_rows && !self.edge() {
+                self.extend_beam(query, b, i);
+            } else if i > 0 {
                 for k in 0..b.beam.len() {
                     let c = b.beam[k];
                     let v = b.ub_tree.loc[c as usize];
@@ -954,6 +956,62 @@ impl<'a> BoundedPlan<'a> {
             b.du.push(di);
             b.beam.clear();
             b.beam.extend(b.pool_ub.iter().take(width));
+        }
+    }
+
+    /// [`BoundedPlan::upper_bounds`]' beam one step on, to step `i ≥ 1`,
+    /// into `pool_ub`: [`BoundedPlan::ub_node`] of each beam node and
+    /// successor, in that order, but with the exact costs the memo lacks
+    /// computed together ([`CostModel::costs`], the same values), for a
+    /// location-cost model without exact rows. One at a time, they were a
+    /// tenth of `--method fused`'s time.
+    fn extend_beam(&self, query: Query<'_>, b: &mut BoundedWs, i: usize) {
+        let graph = self.sg.graph;
+        let qbit = query.turns.get(i - 1).copied();
+        b.beam_steps.clear();
+        b.beam_locs.clear();
+        for &c in &b.beam {
+            let v = b.ub_tree.loc[c as usize];
+            for (o, &s) in graph.successors(v).iter().enumerate() {
+                let Some(pen) = self
+                    .sg
+                    .step_penalty(&b.ub_tree, c, v, (o, s), i, &self.cfg, qbit)
+                else {
+                    continue;
+                };
+                let known = b.exact.memo.get(key2(i as u32, s));
+                // (Beam nodes at one location share their successors.)
+                if known.is_none() && !b.beam_locs.contains(&s) {
+                    b.beam_locs.push(s);
+                }
+                b.beam_steps.push(BeamStep {
+                    parent: c,
+                    o: o as u8,
+                    to: s,
+                    pen,
+                    known,
+                });
+            }
+        }
+        b.beam_costs.resize(b.beam_locs.len(), 0.0);
+        let q = query.route[i];
+        self.cost.costs(i, q, &b.beam_locs, &mut b.beam_costs);
+        for (&s, &d) in b.beam_locs.iter().zip(&b.beam_costs) {
+            b.exact.memo.insert(key2(i as u32, s), d);
+        }
+        for st in &b.beam_steps {
+            let d = st.known.unwrap_or_else(|| {
+                let key = key2(i as u32, st.to);
+                b.exact
+                    .memo
+                    .get(key)
+                    .expect("each cost asked is in the memo")
+            });
+            let p = st.parent as usize;
+            let pen = st.pen;
+            let sc = b.ub_tree.score[p] + if pen != 0.0 { pen + d } else { d };
+            let id = b.ub_tree.push(st.to, st.parent, sc, st.o);
+            b.pool_ub.push(id);
         }
     }
 
@@ -1685,6 +1743,11 @@ pub(crate) struct BoundedWs {
     walks: StampMap<u32>,
     ub_tree: Tree,
     beam: Vec<u32>,
+    /// The beam's steps one on, and the locations whose costs they still
+    /// need, with those costs ([`BoundedPlan::extend_beam`]).
+    beam_steps: Vec<BeamStep>,
+    beam_locs: Vec<u32>,
+    beam_costs: Vec<f64>,
     pool_ub: Vec<u32>,
     cur: Vec<u32>,
     next: Vec<u32>,
@@ -1959,6 +2022,18 @@ fn other_in_edges(
         bp[t] = (code[k] & mask) | (bp[t] & !mask);
         fb[t] = val.min(cur);
     }
+}
+
+/// A step of [`BoundedPlan::extend_beam`]: from beam node `parent` to
+/// `to`, its `o`-th successor, paying `pen`; `known`: its exact cost if the
+/// memo held it.
+#[derive(Clone, Copy)]
+struct BeamStep {
+    parent: u32,
+    o: u8,
+    to: u32,
+    pen: f64,
+    known: Option<f64>,
 }
 
 /// [`Layout::exc_in`] as separate arrays (source, target, code) for the
