@@ -829,8 +829,7 @@ impl<'a> BoundedPlan<'a> {
         } else {
             self.step_exact(&mut b.exact, i, query, v, o, s)
         };
-        let sc = b.ub_tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
-        Some(b.ub_tree.push(s, parent, sc, o as u8))
+        Some(ub_child(&mut b.ub_tree, parent, (o as u8, s), pen, d))
     }
 
     /// For an edge-cost model, step `i ≥ 1` from `qp` to `q`: per position,
@@ -1007,10 +1006,7 @@ impl<'a> BoundedPlan<'a> {
                     .get(key)
                     .expect("each cost asked is in the memo")
             });
-            let p = st.parent as usize;
-            let pen = st.pen;
-            let sc = b.ub_tree.score[p] + if pen != 0.0 { pen + d } else { d };
-            let id = b.ub_tree.push(st.to, st.parent, sc, st.o);
+            let id = ub_child(&mut b.ub_tree, st.parent, (st.o, st.to), st.pen, d);
             b.pool_ub.push(id);
         }
     }
@@ -2022,6 +2018,14 @@ fn other_in_edges(
         bp[t] = (code[k] & mask) | (bp[t] & !mask);
         fb[t] = val.min(cur);
     }
+}
+
+/// The bound tree's child of `parent` at `s`, its `o`-th successor, for a
+/// step of penalty `pen` and cost `d`: scored as the search scores it.
+#[inline]
+fn ub_child(tree: &mut Tree, parent: u32, (o, s): (u8, u32), pen: f64, d: f64) -> u32 {
+    let sc = tree.score[parent as usize] + if pen != 0.0 { pen + d } else { d };
+    tree.push(s, parent, sc, o)
 }
 
 /// A step of [`BoundedPlan::extend_beam`]: from beam node `parent` to
