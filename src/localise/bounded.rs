@@ -978,17 +978,23 @@ impl<'a> BoundedPlan<'a> {
                 else {
                     continue;
                 };
-                let known = b.exact.memo.get(key2(i as u32, s));
-                // (Beam nodes at one location share their successors.)
-                if known.is_none() && !b.beam_locs.contains(&s) {
-                    b.beam_locs.push(s);
-                }
+                let cost = match b.exact.memo.get(key2(i as u32, s)) {
+                    Some(d) => BeamCost::Memo(d),
+                    // (Beam nodes at one location share their successors.)
+                    None => BeamCost::Asked(match b.beam_locs.iter().position(|&x| x == s) {
+                        Some(k) => k,
+                        None => {
+                            b.beam_locs.push(s);
+                            b.beam_locs.len() - 1
+                        }
+                    }),
+                };
                 b.beam_steps.push(BeamStep {
                     parent: c,
                     o: o as u8,
                     to: s,
                     pen,
-                    known,
+                    cost,
                 });
             }
         }
@@ -999,13 +1005,10 @@ impl<'a> BoundedPlan<'a> {
             b.exact.memo.insert(key2(i as u32, s), d);
         }
         for st in &b.beam_steps {
-            let d = st.known.unwrap_or_else(|| {
-                let key = key2(i as u32, st.to);
-                b.exact
-                    .memo
-                    .get(key)
-                    .expect("each cost asked is in the memo")
-            });
+            let d = match st.cost {
+                BeamCost::Memo(d) => d,
+                BeamCost::Asked(k) => b.beam_costs[k],
+            };
             let id = ub_child(&mut b.ub_tree, st.parent, (st.o, st.to), st.pen, d);
             b.pool_ub.push(id);
         }
@@ -2029,15 +2032,22 @@ fn ub_child(tree: &mut Tree, parent: u32, (o, s): (u8, u32), pen: f64, d: f64) -
 }
 
 /// A step of [`BoundedPlan::extend_beam`]: from beam node `parent` to
-/// `to`, its `o`-th successor, paying `pen`; `known`: its exact cost if the
-/// memo held it.
+/// `to`, its `o`-th successor, paying `pen`, at exact cost `cost`.
 #[derive(Clone, Copy)]
 struct BeamStep {
     parent: u32,
     o: u8,
     to: u32,
     pen: f64,
-    known: Option<f64>,
+    cost: BeamCost,
+}
+
+/// Where a [`BeamStep`]'s exact cost comes from: the memo, or the `k`-th
+/// of the locations asked together.
+#[derive(Clone, Copy)]
+enum BeamCost {
+    Memo(f64),
+    Asked(usize),
 }
 
 /// [`Layout::exc_in`] as separate arrays (source, target, code) for the

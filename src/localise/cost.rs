@@ -374,7 +374,7 @@ impl RowBounds for FusedRows<'_> {
                     continue;
                 }
                 part.resize(out.len(), 0.0);
-                p.rows(step, qs, &mut part[..out.len()]);
+                p.rows(step, qs, part);
                 for (o, &x) in out.iter_mut().zip(part.iter()) {
                     *o = (*o + x.max(0.0) * w) * scale;
                 }
